@@ -368,7 +368,7 @@ def welch(a: np.ndarray, b: np.ndarray, window: int | None = None) -> Welch:
     with np.errstate(divide="ignore", invalid="ignore"):
         t = diff / np.sqrt(se2)
         df = se2**2 / (qa**2 / (na - 1) + qb**2 / (nb - 1))
-    t = np.where(degenerate, np.where(diff == 0.0, 0.0, np.sign(diff) * np.inf), t)
+        t = np.where(degenerate, np.where(diff == 0.0, 0.0, np.sign(diff) * np.inf), t)
     df = np.where(degenerate, float(na + nb - 2), df)
     p_greater = _st.t.sf(t, df)
     p_less = _st.t.cdf(t, df)
