@@ -1,0 +1,138 @@
+"""FrozenLake as a compiled kernel: Gymnasium's FrozenLake-v1 rules, tlharl's generator.
+
+The same maps, actions (0 left, 1 down, 2 right, 3 up), rewards (1 on
+reaching G, else 0), terminal tiles (H and G) and slipperiness (the intended
+direction with probability ``success_rate``, each perpendicular direction
+with probability (1 − success_rate)/2) as ``gymnasium.envs.toy_text.frozen_lake``.
+With ``is_slippery=False`` it is deterministic, so it and Gymnasium's env
+give identical trajectories under the same learner: the two-loop check of
+the engine. The step limit is Gymnasium's (100 for 4x4, 200 for 8x8).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium.envs.toy_text.frozen_lake import MAPS
+from numba import njit
+
+from tlharl.envs.base import FLAG_GOAL, FLAG_TERMINATED, KernelEnv, KernelSpec
+from tlharl.errors import ConfigError
+from tlharl.rng import uniform
+
+_TILE = {"S": 0.0, "F": 1.0, "H": 2.0, "G": 3.0}
+_HEADER = 4  # params: nrow, ncol, slippery, success_rate, then the tiles row-major
+_LIMITS = {"4x4": 100, "8x8": 200}
+
+
+@njit(cache=True)
+def _start(params):
+    ncol = int(params[1])
+    n = int(params[0]) * ncol
+    for i in range(n):
+        if params[_HEADER + i] == 0.0:
+            return i
+    return 0
+
+
+@njit(cache=True)
+def reset(params, state, rng):
+    """Place the agent on the start tile S."""
+    s = _start(params)
+    state[0] = s
+    return s
+
+
+@njit(cache=True)
+def _move(row, col, action, nrow, ncol):
+    if action == 0:
+        col = max(col - 1, 0)
+    elif action == 1:
+        row = min(row + 1, nrow - 1)
+    elif action == 2:
+        col = min(col + 1, ncol - 1)
+    else:
+        row = max(row - 1, 0)
+    return row, col
+
+
+@njit(cache=True)
+def step(params, state, action, rng):
+    """One move; on a slippery lake the direction may slide to a perpendicular one."""
+    nrow = int(params[0])
+    ncol = int(params[1])
+    s = int(state[0])
+    direction = action
+    if params[2] == 1.0:
+        u = uniform(rng)
+        success = params[3]
+        side = (1.0 - success) / 2.0
+        if u < side:
+            direction = (action - 1) % 4
+        elif u >= side + success:
+            direction = (action + 1) % 4
+    row, col = _move(s // ncol, s % ncol, direction, nrow, ncol)
+    s_next = row * ncol + col
+    state[0] = s_next
+    tile = params[_HEADER + s_next]
+    if tile == 3.0:
+        return s_next, 1.0, FLAG_TERMINATED | FLAG_GOAL
+    if tile == 2.0:
+        return s_next, 0.0, FLAG_TERMINATED
+    return s_next, 0.0, 0
+
+
+def _parse_map(map_name: str | None, desc: list[str] | None) -> list[str]:
+    if desc is None:
+        if map_name not in MAPS:
+            raise ConfigError(f"map_name must be one of {', '.join(MAPS)}; got {map_name!r}")
+        desc = MAPS[map_name]
+    rows = [str(r) for r in desc]
+    if not rows or any(len(r) != len(rows[0]) for r in rows):
+        raise ConfigError("desc must be a non-empty list of equal-length rows")
+    text = "".join(rows)
+    if set(text) - set(_TILE) or text.count("S") != 1 or "G" not in text:
+        raise ConfigError("desc rows use S, F, H, G with exactly one S and at least one G")
+    return rows
+
+
+def make_kernel(
+    map_name: str | None = "4x4",
+    desc: list[str] | None = None,
+    is_slippery: bool = True,
+    success_rate: float = 1.0 / 3.0,
+    max_steps: int | None = None,
+) -> KernelSpec:
+    """The FrozenLake kernel for a named map (``"4x4"``, ``"8x8"``) or a custom ``desc``."""
+    rows = _parse_map(map_name if desc is None else None, desc)
+    if not 0.0 <= float(success_rate) <= 1.0:
+        raise ConfigError(f"success_rate must be in [0, 1], got {success_rate}")
+    nrow, ncol = len(rows), len(rows[0])
+    tiles = [_TILE[c] for c in "".join(rows)]
+    params = np.array([nrow, ncol, float(bool(is_slippery)), float(success_rate), *tiles])
+    limit = max_steps or _LIMITS.get(map_name if desc is None else "", 100)
+    n = nrow * ncol
+
+    def features(states: np.ndarray) -> np.ndarray:
+        states = np.asarray(states, dtype=np.int64)
+        return np.stack([states // ncol / max(nrow - 1, 1), states % ncol / max(ncol - 1, 1)], 1)
+
+    return KernelSpec(
+        name=f"FrozenLake {nrow}x{ncol}{' slippery' if is_slippery else ''}",
+        reset=reset, step=step, params=params, state_size=1, n_states=n, n_actions=4,
+        max_steps=int(limit), action_names=("left", "down", "right", "up"),
+        features=features, feature_names=("row (fraction)", "column (fraction)"),
+    )
+
+
+class FrozenLakeKernelEnv(KernelEnv):
+    """Gymnasium face of the compiled FrozenLake (``tlharl/FrozenLake-v0``)."""
+
+    def __init__(
+        self,
+        map_name: str | None = "4x4",
+        desc: list[str] | None = None,
+        is_slippery: bool = True,
+        success_rate: float = 1.0 / 3.0,
+        max_steps: int | None = None,
+    ) -> None:
+        super().__init__(make_kernel(map_name, desc, is_slippery, success_rate, max_steps))

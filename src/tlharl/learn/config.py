@@ -1,0 +1,194 @@
+"""Learner configuration: the algorithm and its parameters, validated once.
+
+The four learners of the paper share one configuration:
+
+* ``"q"``: Q-learning (Eq. 2) with ε-greedy action choice (Algorithm 1);
+* ``"qlambda"``: Q(λ) (Eq. 3–4);
+* ``"haql"``: Heuristically Accelerated Q-learning (Eq. 5–6, Algorithm 2);
+* ``"haqlambda"``: HAQ(λ), the action choice of Eq. 5 with the updates of
+  Eq. 3–4 (TLHAQ(λ) of Algorithm 4 when the heuristic comes from cases).
+
+TLHAQL and TLHAQ(λ) are ``"haql"`` and ``"haqlambda"`` fed with the
+suggestion table of a case-based heuristic (:mod:`tlharl.transfer`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from tlharl.errors import ConfigError
+
+ALGORITHMS = ("q", "qlambda", "haql", "haqlambda")
+HEURISTICS = ("eq6", "fixed")
+TRACE_DECAYS = ("lambda", "gamma_lambda")
+TRACE_KINDS = ("accumulating", "replacing")
+CUTS = ("naive", "watkins")
+
+# Layout of the float64 hyper-parameter vector the compiled code reads.
+HP_ALPHA, HP_GAMMA, HP_EPSILON, HP_DECAY, HP_XI, HP_ETA, HP_H_SUGGESTED, HP_H_OTHER, HP_CUTOFF = (
+    range(9)
+)
+# Layout of the int64 option vector the compiled code reads.
+OPT_TRACES, OPT_FIXED_H, OPT_VISITED_DECAYS, OPT_REPLACING, OPT_WATKINS, OPT_HEURISTIC = range(6)
+
+
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ConfigError(f"{name} must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(f"{name} must be finite, got {value}")
+    return value
+
+
+def _in_range(name: str, value: Any, low: float, high: float, low_open: bool = False) -> float:
+    value = _number(name, value)
+    too_low = value <= low if low_open else value < low
+    if too_low or value > high:
+        bracket = "(" if low_open else "["
+        raise ConfigError(f"{name} must be in {bracket}{low:g}, {high:g}], got {value:g}")
+    return value
+
+
+def _choice(name: str, value: Any, accepted: tuple[str, ...]) -> str:
+    if value not in accepted:
+        raise ConfigError(f"{name} must be one of {', '.join(accepted)}; got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    """One learner and its parameters (validated on construction).
+
+    Attributes:
+        algo: ``"q"``, ``"qlambda"``, ``"haql"`` or ``"haqlambda"``.
+        alpha: learning rate α of Eq. 2 and Eq. 4, in (0, 1].
+        gamma: discount factor γ, in [0, 1].
+        epsilon: exploration rate ε in [0, 1]; p = 1 − ε is the exploitation
+            probability of Eq. 5 (the paper's "exploration versus
+            exploitation rate 0.15" is ε = 0.15).
+        lam: trace decay λ of Eq. 3, in [0, 1] (used by the λ learners).
+        xi: weight ξ of the heuristic in Eq. 5, ≥ 0.
+        eta: margin η of Eq. 6 (a small real number; η > 0 with ξ = 1 makes
+            every greedy step take the suggested action).
+        q0: initial value of every entry of Q̂.
+        heuristic: ``"eq6"`` — H(s, π^H(s)) = max_i Q̂(s, i) − Q̂(s, π^H(s)) + η
+            and 0 for the other actions (Eq. 6); ``"fixed"`` — H is
+            ``h_suggested`` for the suggested action and ``h_other`` for the
+            others (Eq. 7: 10 and −1 in the paper's experiment 1).
+        h_suggested, h_other: the fixed values of the ``"fixed"`` heuristic.
+        trace_decay: ``"lambda"`` — Eq. 3 literally: the visited pair's trace
+            is incremented (not decayed) and every other trace is multiplied
+            by λ; ``"gamma_lambda"`` — Watkins / Sutton–Barto: every trace,
+            the visited one included, is multiplied by γλ before the visited
+            pair's increment.
+        traces: ``"accumulating"`` (e ← e + 1, Eq. 3) or ``"replacing"`` (e ← 1).
+        cut: ``"naive"`` — traces are never cut (Algorithm 4 as printed);
+            ``"watkins"`` — all traces are cleared when the action taken is
+            not greedy with respect to Q̂ (Watkins' Q(λ)).
+        trace_cutoff: traces below this value are dropped from the sparse
+            trace set (their remaining effect on Q̂ is below α·|δ|·cutoff).
+            0 keeps every trace until the episode ends or a cut.
+        max_steps: step limit of an episode; ``None`` uses the environment's.
+    """
+
+    algo: str = "q"
+    alpha: float = 0.1
+    gamma: float = 0.9
+    epsilon: float = 0.1
+    lam: float = 0.9
+    xi: float = 1.0
+    eta: float = 1.0
+    q0: float = 0.0
+    heuristic: str = "eq6"
+    h_suggested: float = 10.0
+    h_other: float = -1.0
+    trace_decay: str = "lambda"
+    traces: str = "accumulating"
+    cut: str = "naive"
+    trace_cutoff: float = 1e-6
+    max_steps: int | None = None
+
+    def __post_init__(self) -> None:
+        _choice("algo", self.algo, ALGORITHMS)
+        _choice("heuristic", self.heuristic, HEURISTICS)
+        _choice("trace_decay", self.trace_decay, TRACE_DECAYS)
+        _choice("traces", self.traces, TRACE_KINDS)
+        _choice("cut", self.cut, CUTS)
+        fields = {
+            "alpha": _in_range("alpha", self.alpha, 0.0, 1.0, low_open=True),
+            "gamma": _in_range("gamma", self.gamma, 0.0, 1.0),
+            "epsilon": _in_range("epsilon", self.epsilon, 0.0, 1.0),
+            "lam": _in_range("lam", self.lam, 0.0, 1.0),
+            "xi": _in_range("xi", self.xi, 0.0, math.inf),
+            "eta": _number("eta", self.eta),
+            "q0": _number("q0", self.q0),
+            "h_suggested": _number("h_suggested", self.h_suggested),
+            "h_other": _number("h_other", self.h_other),
+            "trace_cutoff": _in_range("trace_cutoff", self.trace_cutoff, 0.0, 1.0),
+        }
+        if fields["trace_cutoff"] >= 1.0:
+            raise ConfigError(f"trace_cutoff must be in [0, 1), got {self.trace_cutoff:g}")
+        for key, value in fields.items():
+            object.__setattr__(self, key, value)
+        if self.max_steps is not None:
+            if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int | np.integer):
+                raise ConfigError(f"max_steps must be a positive integer, got {self.max_steps!r}")
+            if self.max_steps < 1:
+                raise ConfigError(f"max_steps must be >= 1, got {self.max_steps}")
+            object.__setattr__(self, "max_steps", int(self.max_steps))
+
+    @property
+    def uses_traces(self) -> bool:
+        """True for Q(λ) and HAQ(λ)."""
+        return self.algo in ("qlambda", "haqlambda")
+
+    @property
+    def uses_heuristic(self) -> bool:
+        """True for HAQL and HAQ(λ) (and so TLHAQL and TLHAQ(λ))."""
+        return self.algo in ("haql", "haqlambda")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters as a plain dict (JSON-able)."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> LearnerConfig:
+        """Build from a dict, rejecting unknown keys."""
+        unknown = sorted(set(data) - set(cls.__dataclass_fields__))
+        if unknown:
+            accepted = ", ".join(cls.__dataclass_fields__)
+            raise ConfigError(
+                f"unknown learner parameter(s) {', '.join(unknown)}; accepted: {accepted}"
+            )
+        return cls(**data)
+
+    def hyper_vector(self) -> np.ndarray:
+        """The float parameters in the layout of the ``HP_*`` indices."""
+        decay = self.lam * (self.gamma if self.trace_decay == "gamma_lambda" else 1.0)
+        hp = np.empty(9, dtype=np.float64)
+        hp[HP_ALPHA] = self.alpha
+        hp[HP_GAMMA] = self.gamma
+        hp[HP_EPSILON] = self.epsilon
+        hp[HP_DECAY] = decay
+        hp[HP_XI] = self.xi
+        hp[HP_ETA] = self.eta
+        hp[HP_H_SUGGESTED] = self.h_suggested
+        hp[HP_H_OTHER] = self.h_other
+        hp[HP_CUTOFF] = self.trace_cutoff
+        return hp
+
+    def option_vector(self) -> np.ndarray:
+        """The discrete options in the layout of the ``OPT_*`` indices."""
+        opts = np.zeros(6, dtype=np.int64)
+        opts[OPT_TRACES] = int(self.uses_traces)
+        opts[OPT_FIXED_H] = int(self.heuristic == "fixed")
+        opts[OPT_VISITED_DECAYS] = int(self.trace_decay == "gamma_lambda")
+        opts[OPT_REPLACING] = int(self.traces == "replacing")
+        opts[OPT_WATKINS] = int(self.cut == "watkins")
+        opts[OPT_HEURISTIC] = int(self.uses_heuristic)
+        return opts

@@ -1,0 +1,255 @@
+"""The learners' maths, written once as small compiled functions.
+
+Both loops — the compiled one (:mod:`tlharl.learn.compiled_loop`) and the
+Python one over any Gymnasium environment (:mod:`tlharl.learn.python_loop`)
+— call exactly these functions, so they share one semantics.
+
+* :func:`select_action` — ε-greedy (Algorithm 1) or the heuristic rule of
+  Eq. 5 with H from Eq. 6 or Eq. 7; uniform random tie-breaking.
+* :func:`q_update` — the one-step update of Eq. 2.
+* :func:`trace_update` — the eligibility-trace update of Eq. 3 followed by
+  the update of every traced pair by Eq. 4, on a sparse trace set.
+
+Hyper-parameters arrive as the vectors built by
+:meth:`tlharl.learn.config.LearnerConfig.hyper_vector` / ``option_vector``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from tlharl.learn.config import (
+    HP_ALPHA,
+    HP_CUTOFF,
+    HP_DECAY,
+    HP_EPSILON,
+    HP_ETA,
+    HP_GAMMA,
+    HP_H_OTHER,
+    HP_H_SUGGESTED,
+    HP_XI,
+    OPT_FIXED_H,
+    OPT_HEURISTIC,
+    OPT_REPLACING,
+    OPT_VISITED_DECAYS,
+    OPT_WATKINS,
+)
+from tlharl.rng import randint, uniform
+
+
+@njit(cache=True)
+def greedy_action(q, s, rng):
+    """argmax_a Q̂(s, a), ties broken uniformly at random.
+
+    Draws from ``rng`` only when there is a tie.
+    """
+    n_actions = q.shape[1]
+    best = q[s, 0]
+    count = 1
+    for a in range(1, n_actions):
+        v = q[s, a]
+        if v > best:
+            best = v
+            count = 1
+        elif v == best:
+            count += 1
+    if count == 1:
+        for a in range(n_actions):
+            if q[s, a] == best:
+                return a
+    pick = randint(rng, count)
+    for a in range(n_actions):
+        if q[s, a] == best:
+            if pick == 0:
+                return a
+            pick -= 1
+    return n_actions - 1  # unreachable
+
+
+@njit(cache=True)
+def heuristic_value(q, s, a, suggested_action, hp, opts):
+    """H(s, a) of Eq. 6 (``opts[OPT_FIXED_H] == 0``) or Eq. 7 (fixed values)."""
+    if opts[OPT_FIXED_H] == 1:
+        if a == suggested_action:
+            return hp[HP_H_SUGGESTED]
+        return hp[HP_H_OTHER]
+    if a != suggested_action:
+        return 0.0
+    best = q[s, 0]
+    for i in range(1, q.shape[1]):
+        if q[s, i] > best:
+            best = q[s, i]
+    return best - q[s, a] + hp[HP_ETA]
+
+
+@njit(cache=True)
+def heuristic_greedy_action(q, s, suggested_action, hp, opts, rng):
+    """argmax_a [Q̂(s, a) + ξ·H(s, a)] (the greedy branch of Eq. 5), random ties."""
+    n_actions = q.shape[1]
+    xi = hp[HP_XI]
+    best = -np.inf
+    count = 0
+    for a in range(n_actions):
+        v = q[s, a] + xi * heuristic_value(q, s, a, suggested_action, hp, opts)
+        if v > best:
+            best = v
+            count = 1
+        elif v == best:
+            count += 1
+    pick = 0
+    if count > 1:
+        pick = randint(rng, count)
+    for a in range(n_actions):
+        v = q[s, a] + xi * heuristic_value(q, s, a, suggested_action, hp, opts)
+        if v == best:
+            if pick == 0:
+                return a
+            pick -= 1
+    return n_actions - 1  # unreachable
+
+
+@njit(cache=True)
+def is_greedy(q, s, a):
+    """True when Q̂(s, a) equals max_b Q̂(s, b) (the Watkins criterion)."""
+    best = q[s, 0]
+    for i in range(1, q.shape[1]):
+        if q[s, i] > best:
+            best = q[s, i]
+    return q[s, a] == best
+
+
+@njit(cache=True)
+def select_action(q, s, suggested_action, hp, opts, rng):
+    """Choose an action in state ``s``; returns ``(action, greedy)``.
+
+    With probability ε a uniformly random action; otherwise the greedy one:
+    argmax Q̂ (Algorithm 1), or, for a heuristic learner in a state where the
+    heuristic suggests an action (``suggested_action >= 0``), argmax
+    [Q̂ + ξH] (Eq. 5 with p = 1 − ε). Where it suggests none the step is plain
+    ε-greedy, as Algorithm 4 says. ``greedy`` tells whether the action is
+    greedy with respect to Q̂ alone (used by Watkins' trace cut).
+    """
+    n_actions = q.shape[1]
+    if uniform(rng) < hp[HP_EPSILON]:
+        a = randint(rng, n_actions)
+    elif opts[OPT_HEURISTIC] == 1 and suggested_action >= 0:
+        a = heuristic_greedy_action(q, s, suggested_action, hp, opts, rng)
+    else:
+        a = greedy_action(q, s, rng)
+    return a, is_greedy(q, s, a)
+
+
+@njit(cache=True)
+def td_error(q, s, a, reward, s_next, bootstrap, hp):
+    """δ = r + γ max_a' Q̂(s', a') − Q̂(s, a), without the max term when not bootstrapping."""
+    target = reward
+    if bootstrap:
+        best = q[s_next, 0]
+        for i in range(1, q.shape[1]):
+            if q[s_next, i] > best:
+                best = q[s_next, i]
+        target += hp[HP_GAMMA] * best
+    return target - q[s, a]
+
+
+@njit(cache=True)
+def q_update(q, s, a, reward, s_next, bootstrap, hp):
+    """Eq. 2 in place; returns |ΔQ̂(s, a)|."""
+    change = hp[HP_ALPHA] * td_error(q, s, a, reward, s_next, bootstrap, hp)
+    q[s, a] += change
+    return abs(change)
+
+
+@njit(cache=True)
+def clear_traces(trace_keys, trace_pos, trace_count):
+    """Drop every active trace (episode start, or Watkins' cut)."""
+    for i in range(trace_count[0]):
+        trace_pos[trace_keys[i]] = -1
+    trace_count[0] = 0
+
+
+@njit(cache=True)
+def trace_update(q, s, a, delta, hp, opts, trace_keys, trace_vals, trace_pos, trace_count):
+    """Eq. 3 on the sparse trace set, then Eq. 4 for every traced pair.
+
+    The trace set holds the pairs ``key = s * n_actions + a`` with a
+    non-negligible trace: ``trace_keys[:n]``, ``trace_vals[:n]`` with
+    ``n = trace_count[0]``, and ``trace_pos[key]`` the slot of ``key`` or −1.
+    Each call costs O(n), not O(|S|·|A|).
+
+    Eq. 3: the visited pair's trace becomes e + 1 (accumulating) or 1
+    (replacing), every other trace is multiplied by the decay (λ, or γλ with
+    ``trace_decay="gamma_lambda"``, which also decays the visited pair before
+    its increment, as in Sutton and Barto). Traces that fall below the cut-off
+    are dropped. Eq. 4: Q̂(u, v) += α·e(u, v)·δ for every traced pair, with
+    the δ of the visited pair. Returns the largest |ΔQ̂|.
+    """
+    n_actions = q.shape[1]
+    qf = q.reshape(-1)
+    decay = hp[HP_DECAY]
+    cutoff = hp[HP_CUTOFF]
+    step = hp[HP_ALPHA] * delta
+    key = s * n_actions + a
+
+    slot = trace_pos[key]
+    old = 0.0
+    if slot >= 0:
+        old = trace_vals[slot]
+    if opts[OPT_REPLACING] == 1:
+        visited = 1.0
+    elif opts[OPT_VISITED_DECAYS] == 1:
+        visited = old * decay + 1.0
+    else:
+        visited = old + 1.0
+    if slot < 0:
+        slot = trace_count[0]
+        trace_keys[slot] = key
+        trace_pos[key] = slot
+        trace_count[0] = slot + 1
+    trace_vals[slot] = visited
+
+    largest = 0.0
+    n = trace_count[0]
+    i = 0
+    while i < n:
+        k = trace_keys[i]
+        if k == key:
+            v = visited
+        else:
+            v = trace_vals[i] * decay
+            if v < cutoff:
+                n -= 1
+                trace_pos[k] = -1
+                if i < n:
+                    moved = trace_keys[n]
+                    trace_keys[i] = moved
+                    trace_vals[i] = trace_vals[n]
+                    trace_pos[moved] = i
+                continue
+            trace_vals[i] = v
+        change = step * v
+        qf[k] += change
+        if abs(change) > largest:
+            largest = abs(change)
+        i += 1
+    trace_count[0] = n
+    return largest
+
+
+@njit(cache=True)
+def learn_step(
+    q, s, a, greedy, reward, s_next, bootstrap, hp, opts, uses_traces,
+    trace_keys, trace_vals, trace_pos, trace_count,
+):
+    """One learning update after the transition (s, a, r, s'): Eq. 2, or Eq. 3–4.
+
+    For the λ learners, Watkins' cut (``cut="watkins"``) clears the traces
+    first when ``a`` was not greedy. Returns the largest |ΔQ̂|.
+    """
+    if not uses_traces:
+        return q_update(q, s, a, reward, s_next, bootstrap, hp)
+    if opts[OPT_WATKINS] == 1 and not greedy:
+        clear_traces(trace_keys, trace_pos, trace_count)
+    delta = td_error(q, s, a, reward, s_next, bootstrap, hp)
+    return trace_update(q, s, a, delta, hp, opts, trace_keys, trace_vals, trace_pos, trace_count)

@@ -1,0 +1,122 @@
+"""The Python session loop: drives any Gymnasium environment with discrete actions.
+
+It calls exactly the compiled per-step functions of
+:mod:`tlharl.learn.kernels` that the compiled loop calls; only the
+environment is stepped from Python. The observation space must be
+``Discrete``, or a discretiser must map each observation to a state index.
+
+Bootstrapping follows Gymnasium's convention: ``terminated`` transitions are
+not bootstrapped, ``truncated`` ones are. ``info["restart"]`` (tlharl's
+respawning environments) is not bootstrapped either and clears the traces.
+A goal is counted when ``info["goal"]`` is true, or, for environments that do
+not report it, when an episode terminates with a positive reward
+(FrozenLake's convention).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from tlharl.errors import EnvironmentSpecError
+from tlharl.learn.config import LearnerConfig
+from tlharl.learn.kernels import clear_traces, learn_step, select_action
+from tlharl.learn.metrics import empty_metrics
+from tlharl.learn.session import SessionResult, initial_q, learner_rng, validate_suggested
+from tlharl.learn.traces import TraceSet
+
+Discretiser = Callable[[Any], int]
+
+
+def discrete_sizes(env: gym.Env, n_states: int | None = None) -> tuple[int, int]:
+    """``(n_states, n_actions)`` of an environment, or a clear error."""
+    if not isinstance(env.action_space, gym.spaces.Discrete):
+        raise EnvironmentSpecError(
+            f"action space {env.action_space} is not Discrete; tabular learners need Discrete"
+        )
+    if n_states is None:
+        if not isinstance(env.observation_space, gym.spaces.Discrete):
+            raise EnvironmentSpecError(
+                f"observation space {env.observation_space} is not Discrete; "
+                "pass a discretiser and its n_states"
+            )
+        n_states = int(env.observation_space.n)
+    return int(n_states), int(env.action_space.n)
+
+
+def run_session_gym(
+    env: gym.Env,
+    config: LearnerConfig,
+    seed: int,
+    episodes: int,
+    suggested: np.ndarray | None = None,
+    discretiser: Discretiser | None = None,
+    n_states: int | None = None,
+    q: np.ndarray | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> SessionResult:
+    """Run one session of ``episodes`` episodes on a Gymnasium environment.
+
+    The learner's generator is ``new_rng(seed, 0)``; the environment is
+    reset with ``seed=seed`` once, at the first episode (a tlharl kernel face
+    then seeds its generator with ``new_rng(seed, 1)``, exactly as the
+    compiled loop does). ``max_steps`` defaults to the environment's
+    ``spec.max_episode_steps`` (its own TimeLimit), else 100,000.
+    """
+    if discretiser is not None and n_states is None:
+        raise EnvironmentSpecError("a discretiser needs n_states")
+    n_states, n_actions = discrete_sizes(env, n_states if discretiser is not None else None)
+    to_state = discretiser if discretiser is not None else int
+    q = initial_q(config, n_states, n_actions) if q is None else q
+    table = validate_suggested(suggested, n_states, n_actions)
+    hp, opts = config.hyper_vector(), config.option_vector()
+    uses_traces = config.uses_traces
+    limit = config.max_steps
+    if limit is None:
+        spec = getattr(env, "spec", None)
+        limit = getattr(spec, "max_episode_steps", None) or 100_000
+    rng = learner_rng(seed)
+    traces = TraceSet.empty(n_states, n_actions)
+    metrics = empty_metrics(episodes)
+    for episode in range(episodes):
+        clear_traces(traces.keys, traces.pos, traces.count)
+        obs, _ = env.reset(seed=seed) if episode == 0 else env.reset()
+        s = to_state(obs)
+        total, goals, events, largest, t, terminated = 0.0, 0, 0, 0.0, 0, False
+        while t < limit:
+            a, greedy = select_action(q, s, table[s], hp, opts, rng)
+            obs, reward, term, trunc, info = env.step(int(a))
+            s_next = to_state(obs)
+            t += 1
+            reward = float(reward)
+            total += reward
+            if info.get("goal", term and reward > 0):
+                goals += 1
+            if info.get("event", False):
+                events += 1
+            restart = bool(info.get("restart", False))
+            change = learn_step(
+                q, s, a, greedy, reward, s_next, not term and not restart, hp, opts,
+                uses_traces, traces.keys, traces.values, traces.pos, traces.count,
+            )
+            largest = max(largest, change)
+            if restart:
+                clear_traces(traces.keys, traces.pos, traces.count)
+            s = s_next
+            if term:
+                terminated = True
+                break
+            if trunc:
+                break
+        metrics["steps"][episode] = t
+        metrics["return"][episode] = total
+        metrics["goals"][episode] = goals
+        metrics["events"][episode] = events
+        metrics["terminated"][episode] = terminated
+        metrics["max_delta_q"][episode] = largest
+        if progress is not None:
+            progress(1)
+    return SessionResult(metrics=metrics, q=q, seed=seed)

@@ -1,0 +1,142 @@
+"""The session engine: one or many independent training sessions of one learner.
+
+A session is ``episodes`` episodes of one learner on one environment, from
+a fresh Q̂ table and its own generators: the learner's is
+``new_rng(seed, 0)`` and the environment's ``new_rng(seed, 1)``. Session
+``i`` of a run with base seed ``b`` has ``seed = session_seed(b, i)``, so
+sessions are independent and any one of them can be recomputed alone.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from tlharl.envs.base import KernelSpec
+from tlharl.errors import ConfigError
+from tlharl.learn.config import LearnerConfig
+from tlharl.learn.metrics import METRICS, empty_metrics
+from tlharl.learn.traces import TraceSet
+from tlharl.rng import new_rng, session_seed
+
+
+@dataclass
+class SessionResult:
+    """Per-episode metrics (name -> array over episodes) and the final Q̂ table."""
+
+    metrics: dict[str, np.ndarray]
+    q: np.ndarray
+    seed: int
+
+
+@dataclass
+class SessionsResult:
+    """Metrics as ``[session, episode]`` arrays, Q̂ tables as ``(session, state, action)``."""
+
+    metrics: dict[str, np.ndarray]
+    q: np.ndarray
+    seeds: np.ndarray
+
+
+def learner_rng(seed: int) -> np.ndarray:
+    """The learner's generator of a session (stream 0)."""
+    return new_rng(seed, 0)
+
+
+def environment_rng(seed: int) -> np.ndarray:
+    """The environment's generator of a session (stream 1)."""
+    return new_rng(seed, 1)
+
+
+def initial_q(config: LearnerConfig, n_states: int, n_actions: int) -> np.ndarray:
+    """A Q̂ table filled with ``config.q0``."""
+    return np.full((n_states, n_actions), config.q0, dtype=np.float64)
+
+
+def validate_suggested(suggested: np.ndarray | None, n_states: int, n_actions: int) -> np.ndarray:
+    """The suggestion table as int64 of length ``n_states`` (−1 = none), checked."""
+    if suggested is None:
+        return np.full(n_states, -1, dtype=np.int64)
+    table = np.asarray(suggested)
+    if table.shape != (n_states,) or not np.issubdtype(table.dtype, np.integer):
+        raise ConfigError(
+            f"suggested must be an integer array of shape ({n_states},), "
+            f"got {table.dtype} {table.shape}"
+        )
+    if table.size and (table.min() < -1 or table.max() >= n_actions):
+        raise ConfigError(f"suggested actions must be -1 (none) or in [0, {n_actions - 1}]")
+    return np.ascontiguousarray(table, dtype=np.int64)
+
+
+def _check_episodes(episodes: int) -> int:
+    if isinstance(episodes, bool) or not isinstance(episodes, int | np.integer) or episodes < 1:
+        raise ConfigError(f"episodes must be a positive integer, got {episodes!r}")
+    return int(episodes)
+
+
+def run_session(
+    kernel: KernelSpec,
+    config: LearnerConfig,
+    seed: int,
+    episodes: int,
+    suggested: np.ndarray | None = None,
+    q: np.ndarray | None = None,
+) -> SessionResult:
+    """Run one session in the compiled loop.
+
+    ``suggested`` is the heuristic's suggestion table (−1: no suggestion);
+    it is ignored by the learners without a heuristic. ``q`` continues from
+    a given table (it is updated in place); by default a fresh one.
+    """
+    from tlharl.learn.compiled_loop import run_episodes
+
+    episodes = _check_episodes(episodes)
+    if q is None:
+        q = initial_q(config, kernel.n_states, kernel.n_actions)
+    elif q.shape != (kernel.n_states, kernel.n_actions) or q.dtype != np.float64:
+        raise ConfigError(
+            f"q must be float64 of shape ({kernel.n_states}, {kernel.n_actions}), "
+            f"got {q.dtype} {q.shape}"
+        )
+    table = validate_suggested(suggested, kernel.n_states, kernel.n_actions)
+    traces = TraceSet.empty(kernel.n_states, kernel.n_actions)
+    metrics = empty_metrics(episodes)
+    max_steps = config.max_steps if config.max_steps is not None else kernel.max_steps
+    run_episodes(
+        kernel.reset, kernel.step, kernel.params, np.zeros(kernel.state_size), q, table,
+        episodes, max_steps, config.hyper_vector(), config.option_vector(), config.uses_traces,
+        learner_rng(seed), environment_rng(seed),
+        traces.keys, traces.values, traces.pos, traces.count,
+        metrics["steps"], metrics["return"], metrics["goals"], metrics["events"],
+        metrics["terminated"], metrics["max_delta_q"],
+    )
+    return SessionResult(metrics=metrics, q=q, seed=seed)
+
+
+def run_sessions(
+    kernel: KernelSpec,
+    config: LearnerConfig,
+    sessions: int,
+    episodes: int,
+    seed: int = 0,
+    suggested: np.ndarray | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> SessionsResult:
+    """Run ``sessions`` independent sessions serially (see :mod:`tlharl.experiments`
+    for parallel backends); returns ``[session, episode]`` metric arrays."""
+    if isinstance(sessions, bool) or not isinstance(sessions, int | np.integer) or sessions < 1:
+        raise ConfigError(f"sessions must be a positive integer, got {sessions!r}")
+    episodes = _check_episodes(episodes)
+    seeds = np.array([session_seed(seed, i) for i in range(sessions)], dtype=np.int64)
+    metrics = {name: np.zeros((sessions, episodes), dtype=dt) for name, dt in METRICS.items()}
+    qs = np.zeros((sessions, kernel.n_states, kernel.n_actions))
+    for i, s_seed in enumerate(seeds):
+        result = run_session(kernel, config, int(s_seed), episodes, suggested)
+        for name in METRICS:
+            metrics[name][i] = result.metrics[name]
+        qs[i] = result.q
+        if progress is not None:
+            progress(1)
+    return SessionsResult(metrics=metrics, q=qs, seeds=seeds)
