@@ -1,0 +1,268 @@
+"""Building a case base from a learned Q table (Bianchi et al. 2017, Algorithm 3, step 2).
+
+Section 5.2 of the paper: "the case base is built after learning stabilises
+[...] by sampling the action-state set, and selecting actions that are the
+best ones for the state (the worst action for one state is never selected to
+be included in the case base)". Section 5.1: "10 cases were randomly
+retrieved after the end of the learning phase".
+
+Rules implemented here:
+
+* a case's action is the state's best action ``argmax_a Q(s, a)``; among
+  actions tied for the best (within ``tie_tol``) the lowest index is taken;
+* a state whose actions all tie (``max Q - min Q <= tie_tol``, e.g. a state
+  never updated since ``Q = q0``) has no best action distinct from its worst
+  one and is skipped, so a stored action is never a worst action;
+* states are taken from ``"all"`` eligible states, a uniform ``"random"``
+  sample of them, or a uniform sample of the ``"visited"`` ones, drawn
+  without replacement by a Fisher–Yates shuffle on :mod:`tlharl.rng` (the
+  same seed gives the same case base on every machine); the chosen states
+  are stored in increasing state order.
+
+"Learning has stabilised" (section 4: ``Q(s', a') - Q(s, a)`` close to zero)
+is :class:`Stabilisation`: the learner's per-episode ``max_delta_q`` metric
+stays below a tolerance for a window of consecutive episodes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from tlharl.cbr.casebase import CaseBase, split_unit
+from tlharl.errors import CaseBaseError, ConfigError
+from tlharl.rng import new_rng, randint
+
+STRATEGIES = ("random", "visited", "all")
+
+#: RNG stream of the builder (streams 0 and 1 belong to the learner and the environment).
+BUILDER_STREAM = 2
+
+
+@njit(cache=True)
+def _shuffle_prefix(items, k, rng):
+    """Fisher–Yates: move a uniform random k-subset (in random order) to ``items[:k]``."""
+    n = items.shape[0]
+    for i in range(min(k, n - 1)):
+        j = i + randint(rng, n - i)
+        t = items[i]
+        items[i] = items[j]
+        items[j] = t
+
+
+def best_actions(q: np.ndarray, tie_tol: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Best action of every state and whether the state may hold a case.
+
+    Returns ``(best, eligible)``: ``best[s]`` is the lowest action index whose Q
+    value is within ``tie_tol`` of ``max_a Q(s, a)``; ``eligible[s]`` is false
+    when every action of ``s`` is within ``tie_tol`` of the best (all tie), so
+    that no worst action can be stored.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    top = q.max(axis=1)
+    best = np.argmax(q >= (top - tie_tol)[:, None], axis=1).astype(np.int64)
+    eligible = (top - q.min(axis=1)) > tie_tol
+    return best, eligible
+
+
+def _check_q(q: np.ndarray) -> np.ndarray:
+    q = np.asarray(q)
+    if q.ndim != 2 or q.shape[0] < 1 or q.shape[1] < 2:
+        raise CaseBaseError(
+            f"a Q table must have shape (n_states >= 1, n_actions >= 2), got {q.shape}"
+        )
+    if q.dtype.kind not in "fiu":
+        raise CaseBaseError(f"a Q table must hold numbers, got dtype {q.dtype}")
+    q = np.asarray(q, dtype=np.float64)
+    if not np.all(np.isfinite(q)):
+        raise CaseBaseError("the Q table holds NaN or infinite values")
+    return q
+
+
+def build_case_base(
+    q: np.ndarray,
+    features: Callable[[np.ndarray], np.ndarray],
+    n_cases: int | None,
+    *,
+    seed: int = 0,
+    strategy: str = "random",
+    visited: np.ndarray | None = None,
+    q0: float = 0.0,
+    tie_tol: float = 0.0,
+    allow_fewer: bool = False,
+    feature_names: Sequence[str] | None = None,
+    action_names: Sequence[str] | None = None,
+    keep_q_values: bool = True,
+    metadata: dict[str, Any] | None = None,
+) -> CaseBase:
+    """Build a case base of ``n_cases`` cases from a Q table.
+
+    Args:
+        q: ``(n_states, n_actions)`` learned action values of the source task.
+        features: the source kernel's ``features(states) -> (n, d)`` map.
+        n_cases: number of cases (500 for the Acrobot, 10 for the Kilobot's memory, paper
+            section 5); ``None`` with ``strategy="all"`` keeps every eligible state.
+        seed: seed of the sample (stream :data:`BUILDER_STREAM` of ``tlharl.rng``).
+        strategy: ``"random"`` (uniform over eligible states), ``"visited"`` (uniform over
+            eligible states that were visited) or ``"all"``.
+        visited: visit counts or a boolean mask of length ``n_states`` for ``"visited"``;
+            default: the states whose Q row differs anywhere from ``q0`` (updated at least
+            once by the learner).
+        q0: the learner's initial Q value, for the default ``visited`` mask.
+        tie_tol: Q values within this of each other count as tied (>= 0).
+        allow_fewer: when fewer than ``n_cases`` states are eligible, return them all
+            instead of raising.
+        feature_names: names of the features, ``"name [unit]"``; units are split off.
+        action_names: names of the source actions.
+        keep_q_values: store each case's Q row as metadata.
+        metadata: extra JSON-able metadata stored with the case base.
+
+    Raises:
+        ConfigError: a bad ``strategy``, ``n_cases``, ``tie_tol`` or ``seed``.
+        CaseBaseError: a malformed Q table or features, or too few eligible states.
+    """
+    if strategy not in STRATEGIES:
+        raise ConfigError(f"strategy must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
+    if n_cases is None:
+        if strategy != "all":
+            raise ConfigError(f"n_cases must be an integer >= 1 for strategy {strategy!r}")
+    elif isinstance(n_cases, bool) or not isinstance(n_cases, int | np.integer) or n_cases < 1:
+        raise ConfigError(f"n_cases must be an integer >= 1, got {n_cases!r}")
+    if not isinstance(tie_tol, int | float | np.number) or not (0.0 <= tie_tol < np.inf):
+        raise ConfigError(f"tie_tol must be a finite number >= 0, got {tie_tol!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ConfigError(f"seed must be an integer >= 0, got {seed!r}")
+    q = _check_q(q)
+    n_states, n_actions = q.shape
+    best, eligible = best_actions(q, float(tie_tol))
+
+    pool_mask = eligible.copy()
+    if strategy == "visited":
+        if visited is None:
+            mask = np.any(q != q0, axis=1)
+        else:
+            v = np.asarray(visited)
+            if v.shape != (n_states,) or v.dtype.kind not in "biuf":
+                raise CaseBaseError(
+                    f"visited must be counts or a mask of shape ({n_states},), got {v.shape}"
+                )
+            mask = v > 0
+        pool_mask &= mask
+    pool = np.flatnonzero(pool_mask).astype(np.int64)
+    if pool.size == 0:
+        raise CaseBaseError(
+            f"no state can hold a case: all {n_states} states have tied actions"
+            + (" or were never visited" if strategy == "visited" else "")
+        )
+    if strategy == "all":
+        k = pool.size if n_cases is None else int(n_cases)
+    else:
+        k = int(n_cases)  # type: ignore[arg-type]
+    if k > pool.size:
+        if not allow_fewer:
+            raise CaseBaseError(
+                f"asked for {k} cases but only {pool.size} of {n_states} states are eligible "
+                f"(strategy {strategy!r}; states with all actions tied are skipped)"
+            )
+        k = pool.size
+    if k < pool.size:
+        if strategy == "all":
+            raise ConfigError(
+                f"strategy 'all' keeps all {pool.size} eligible states, n_cases={k} is fewer"
+            )
+        rng = new_rng(int(seed), BUILDER_STREAM)
+        _shuffle_prefix(pool, k, rng)
+        chosen = np.sort(pool[:k])
+    else:
+        chosen = pool
+
+    problems = np.asarray(features(chosen), dtype=np.float64)
+    if problems.ndim != 2 or problems.shape[0] != chosen.size:
+        raise CaseBaseError(
+            f"features(states) must return shape ({chosen.size}, d), got {problems.shape}"
+        )
+    names: list[str] | None = None
+    units: list[str] | None = None
+    if feature_names:
+        split = [split_unit(n) for n in feature_names]
+        names = [s[0] for s in split]
+        units = [s[1] for s in split]
+    meta = {"strategy": strategy, "seed": int(seed), "n_source_states": int(n_states)}
+    meta.update(metadata or {})
+    return CaseBase(
+        problems,
+        best[chosen],
+        n_actions,
+        feature_names=names,
+        feature_units=units,
+        source_states=chosen,
+        q_values=q[chosen] if keep_q_values else None,
+        action_names=action_names,
+        metadata=meta,
+    )
+
+
+def build_from_kernel(q: np.ndarray, kernel: Any, n_cases: int | None, **kwargs: Any) -> CaseBase:
+    """:func:`build_case_base` with the features, names and actions of a ``KernelSpec``.
+
+    Raises:
+        CaseBaseError: the kernel has no ``features`` map, or the Q table's shape is not
+            ``(kernel.n_states, kernel.n_actions)``.
+    """
+    if kernel.features is None:
+        raise CaseBaseError(f"environment {kernel.name!r} has no features map to build cases from")
+    q = np.asarray(q)
+    if q.shape != (kernel.n_states, kernel.n_actions):
+        raise CaseBaseError(
+            f"the Q table has shape {q.shape}, environment {kernel.name!r} needs "
+            f"({kernel.n_states}, {kernel.n_actions})"
+        )
+    kwargs.setdefault("feature_names", kernel.feature_names)
+    kwargs.setdefault("action_names", kernel.action_names)
+    meta = {"source_env": kernel.name}
+    meta.update(kwargs.pop("metadata", None) or {})
+    return build_case_base(q, kernel.features, n_cases, metadata=meta, **kwargs)
+
+
+@dataclass(frozen=True)
+class Stabilisation:
+    """Learning "has stabilised" (section 4): max |ΔQ| small over a window of episodes.
+
+    Learning counts as stabilised at the end of episode ``e`` (0-based) when the
+    ``window`` episodes ``e - window + 1 .. e`` all have ``max_delta_q <= tol``.
+    The paper gives no numbers (its Acrobot stabilised "around the 9,000th
+    episode"); ``window`` and ``tol`` are choices for the task at hand.
+
+    Attributes:
+        window: number of consecutive quiet episodes, >= 1.
+        tol: tolerance on the per-episode ``max_delta_q`` metric, >= 0.
+        cap: the most source episodes a pipeline runs before building anyway, >= window.
+    """
+
+    window: int = 20
+    tol: float = 1e-3
+    cap: int = 10_000
+
+    def __post_init__(self) -> None:
+        if isinstance(self.window, bool) or not isinstance(self.window, int) or self.window < 1:
+            raise ConfigError(f"window must be an integer >= 1, got {self.window!r}")
+        if not isinstance(self.tol, int | float) or not 0.0 <= self.tol < np.inf:
+            raise ConfigError(f"tol must be a finite number >= 0, got {self.tol!r}")
+        if isinstance(self.cap, bool) or not isinstance(self.cap, int) or self.cap < self.window:
+            raise ConfigError(f"cap must be an integer >= window ({self.window}), got {self.cap!r}")
+
+    def first_stable(self, max_delta_q: np.ndarray) -> int | None:
+        """The first episode (0-based) at which learning has stabilised, or ``None``."""
+        d = np.asarray(max_delta_q, dtype=np.float64).reshape(-1)
+        if d.size < self.window:
+            return None
+        # running count of "loud" episodes (above tol; NaN counts as loud)
+        loud_so_far = np.concatenate(([0], np.cumsum(~(d <= self.tol))))
+        # loud episodes in the window ending at e: loud_so_far[e + 1] - loud_so_far[e + 1 - window]
+        loud = loud_so_far[self.window :] - loud_so_far[: -self.window]
+        hits = np.flatnonzero(loud == 0)
+        return None if hits.size == 0 else int(hits[0] + self.window - 1)
