@@ -1,0 +1,657 @@
+"""The Acrobot (Bianchi et al. 2017, section 5.2, the source domain of experiment 2).
+
+A planar two-link pendulum hanging from a fixed pivot, actuated only at the
+joint between the links (Spong 1995; Sutton & Barto 1998, section 11.3). The
+physics (book equations, RK4, angle wrapping, velocity clipping) live in
+:mod:`tlharl.envs.acrobot_dynamics`; this module builds the kernel, its
+discretiser and its Gymnasium face. Two tasks:
+
+``task="swingup"``
+    Gymnasium ``Acrobot-v1`` exactly: dt 0.2 s, one RK4 step per action,
+    start ``U(-0.1, 0.1)⁴`` rounded to float32, the episode ends (reward 0)
+    when the tip rises more than 1 m above the pivot, −1 a step otherwise,
+    500 steps. The face's observation is Gymnasium's float32 6-vector
+    ``(cos θ1, sin θ1, cos θ2, sin θ2, θ̇1, θ̇2)``; for the same initial state
+    and actions it equals Gymnasium's step for step (tests/test_env_acrobot.py).
+
+``task="balance"``
+    The paper's task: "maintain the pendulum in an upward, unstable
+    equilibrium position, starting from the rest position" (section 5.2);
+    an episode ends at the goal or after 20,000 steps. See
+    :func:`make_kernel` for the goal region, the hold time and why. The
+    face's observation is the float64 physical state ``(θ1, θ2, θ̇1, θ̇2)``
+    (angles wrapped into ``[-π, π]``), which the discretiser maps to exactly
+    the discrete state the kernel returns.
+
+Angles: ``θ1 = 0`` is link 1 hanging straight down, ``θ1 = ±π`` straight up;
+``θ2`` is link 2's angle relative to link 1, so the upright equilibrium is
+``(θ1, θ2) = (±π, 0)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numba import njit
+
+from tlharl.envs import acrobot_dynamics as dyn
+from tlharl.envs.acrobot_dynamics import (
+    P_BINS_DTH1,
+    P_BINS_DTH2,
+    P_BINS_TH1,
+    P_BINS_TH2,
+    P_GOAL_HEIGHT,
+    P_GOAL_REWARD,
+    P_HOLD,
+    P_RANGE_DTH1,
+    P_RANGE_DTH2,
+    P_START_F32,
+    P_START_NOISE,
+    P_STEP_REWARD,
+    P_TASK,
+    P_TOL_DTH1,
+    P_TOL_DTH2,
+    P_TOL_TH1,
+    P_TOL_TH2,
+    P_TORQUES,
+    S_DTH1,
+    S_DTH2,
+    S_HOLD,
+    S_TH1,
+    S_TH2,
+    STATE_SIZE,
+    advance,
+    tip_height,
+    wrap,
+)
+from tlharl.envs.base import FLAG_GOAL, FLAG_TERMINATED, KernelEnv, KernelSpec
+from tlharl.errors import ConfigError
+from tlharl.rng import uniform_range
+
+TASKS = ("swingup", "balance")
+TASK_SWINGUP = 0
+TASK_BALANCE = 1
+
+#: Names of the features a case stores (the centre of a discrete state's bin).
+FEATURE_NAMES = ("theta1 [rad]", "theta2 [rad]", "dtheta1 [rad/s]", "dtheta2 [rad/s]")
+
+
+# ----------------------------------------------------------------------------- discretiser
+
+
+@njit(cache=True)
+def _angle_bin(theta, n):
+    """Bin of an angle on the circle: ``n`` bins of width ``2π/n`` centred at ``-π + k 2π/n``.
+
+    Bin 0 is centred on ``±π`` (link up, for θ1) and, for even ``n``, bin
+    ``n/2`` on 0, so the two equilibria are bin centres, never bin edges.
+    """
+    w = 2.0 * np.pi / n
+    k = int(math.floor((theta + np.pi) / w + 0.5)) % n
+    return k
+
+
+@njit(cache=True)
+def _velocity_bin(v, n, r):
+    """Bin of a velocity: ``n`` equal bins over ``[-r, r]``; beyond it, the end bins."""
+    k = int(math.floor((v + r) * (n / (2.0 * r))))
+    if k < 0:
+        return 0
+    if k > n - 1:
+        return n - 1
+    return k
+
+
+@njit(cache=True)
+def bin_index(th1, th2, dth1, dth2, n1, n2, n3, n4, r3, r4):
+    """The discrete state of ``(θ1, θ2, θ̇1, θ̇2)``: ``((k1 n2 + k2) n3 + k3) n4 + k4``."""
+    k1 = _angle_bin(th1, n1)
+    k2 = _angle_bin(th2, n2)
+    k3 = _velocity_bin(dth1, n3, r3)
+    k4 = _velocity_bin(dth2, n4, r4)
+    return ((k1 * n2 + k2) * n3 + k3) * n4 + k4
+
+
+@njit(cache=True)
+def obs_bin_index(obs, n1, n2, n3, n4, r3, r4):
+    """The discrete state of an observation: a 4-vector state or a 6-vector cos/sin observation.
+
+    For the 6-vector the angles are recovered as ``atan2(sin, cos)``, so the
+    index is a function of exactly what the observation holds.
+    """
+    if obs.shape[0] == 6:
+        th1 = math.atan2(obs[1], obs[0])
+        th2 = math.atan2(obs[3], obs[2])
+        return bin_index(th1, th2, obs[4], obs[5], n1, n2, n3, n4, r3, r4)
+    return bin_index(obs[0], obs[1], obs[2], obs[3], n1, n2, n3, n4, r3, r4)
+
+
+@njit(cache=True)
+def observe(params, state, out):
+    """Write the face's observation of ``state`` into ``out`` (length 6 or 4).
+
+    Swing-up: Gymnasium's ``(cos θ1, sin θ1, cos θ2, sin θ2, θ̇1, θ̇2)``, each
+    rounded to float32 as Gymnasium's ``np.array(..., dtype=np.float32)``
+    does. Balance: the float64 state ``(θ1, θ2, θ̇1, θ̇2)``.
+    """
+    if params[P_TASK] == TASK_SWINGUP:
+        out[0] = np.float32(math.cos(state[S_TH1]))
+        out[1] = np.float32(math.sin(state[S_TH1]))
+        out[2] = np.float32(math.cos(state[S_TH2]))
+        out[3] = np.float32(math.sin(state[S_TH2]))
+        out[4] = np.float32(state[S_DTH1])
+        out[5] = np.float32(state[S_DTH2])
+    else:
+        out[0] = state[S_TH1]
+        out[1] = state[S_TH2]
+        out[2] = state[S_DTH1]
+        out[3] = state[S_DTH2]
+
+
+@njit(cache=True)
+def _discrete_obs(params, state):
+    n = 6 if params[P_TASK] == TASK_SWINGUP else 4
+    obs = np.empty(n, dtype=np.float64)
+    observe(params, state, obs)
+    return obs_bin_index(
+        obs,
+        int(params[P_BINS_TH1]),
+        int(params[P_BINS_TH2]),
+        int(params[P_BINS_DTH1]),
+        int(params[P_BINS_DTH2]),
+        params[P_RANGE_DTH1],
+        params[P_RANGE_DTH2],
+    )
+
+
+class AcrobotDiscretiser:
+    """Continuous Acrobot state or observation → discrete state, and back to bin centres.
+
+    Angles get ``bins[0]``, ``bins[1]`` equal bins on the circle, centred at
+    ``-π + k·2π/n`` (bin 0 of θ1 is centred on the upright ``±π``); the
+    velocities ``bins[2]``, ``bins[3]`` equal bins over
+    ``[-velocity_range[i], velocity_range[i]]`` (values beyond go to the end
+    bins; an odd count puts a bin centre on 0). The same compiled function
+    serves the kernel and this class, so on the Gymnasium face
+    ``discretiser(obs)`` is exactly the kernel's discrete observation.
+
+    A plain class (no closures), so a kernel holding it stays picklable.
+    """
+
+    def __init__(
+        self, bins: Sequence[int], velocity_range: Sequence[float]
+    ) -> None:
+        self.bins = tuple(int(b) for b in bins)
+        self.velocity_range = tuple(float(r) for r in velocity_range)
+        self.n_states = int(np.prod(self.bins))
+
+    def __call__(self, obs_or_state: Any) -> int:
+        """The discrete state of a 4-vector ``(θ1, θ2, θ̇1, θ̇2)`` or a 6-vector observation."""
+        x = np.ascontiguousarray(obs_or_state, dtype=np.float64).reshape(-1)
+        if x.shape[0] not in (4, 6):
+            raise ConfigError(
+                f"obs_or_state must have 4 (state) or 6 (cos/sin observation) entries, "
+                f"got {x.shape[0]}"
+            )
+        n1, n2, n3, n4 = self.bins
+        return int(obs_bin_index(x, n1, n2, n3, n4, *self.velocity_range))
+
+    def unravel(self, states: np.ndarray) -> np.ndarray:
+        """Bin numbers ``(k1, k2, k3, k4)`` of each discrete state, shape ``(n, 4)``."""
+        s = np.asarray(states, dtype=np.int64).reshape(-1)
+        if s.size and (s.min() < 0 or s.max() >= self.n_states):
+            raise ConfigError(
+                f"states must lie in [0, {self.n_states}), got values in [{s.min()}, {s.max()}]"
+            )
+        return np.column_stack(np.unravel_index(s, self.bins)).astype(np.int64)
+
+    def bin_widths(self) -> np.ndarray:
+        """Width of a bin of each variable: ``(2π/n1, 2π/n2, 2 r3/n3, 2 r4/n4)``."""
+        n1, n2, n3, n4 = self.bins
+        r3, r4 = self.velocity_range
+        return np.array([2 * np.pi / n1, 2 * np.pi / n2, 2 * r3 / n3, 2 * r4 / n4])
+
+    def features(self, states: np.ndarray) -> np.ndarray:
+        """Bin centres ``(θ1, θ2, θ̇1, θ̇2)`` [rad, rad, rad/s, rad/s] of each state, ``(n, 4)``.
+
+        Angle centres lie in ``[-π, π)``; bin 0 of an angle is centred on ``-π``
+        (≡ ``π``).
+        """
+        k = self.unravel(states).astype(np.float64)
+        w = self.bin_widths()
+        r3, r4 = self.velocity_range
+        out = np.empty_like(k)
+        out[:, 0] = -np.pi + k[:, 0] * w[0]
+        out[:, 1] = -np.pi + k[:, 1] * w[1]
+        out[:, 2] = -r3 + (k[:, 2] + 0.5) * w[2]
+        out[:, 3] = -r4 + (k[:, 3] + 0.5) * w[3]
+        return out
+
+
+class AcrobotFeatures:
+    """``KernelSpec.features`` of the Acrobot: :meth:`AcrobotDiscretiser.features`."""
+
+    def __init__(self, discretiser: AcrobotDiscretiser) -> None:
+        self.discretiser = discretiser
+
+    def __call__(self, states: np.ndarray) -> np.ndarray:
+        return self.discretiser.features(states)
+
+
+# ----------------------------------------------------------------------------- kernel
+
+
+@njit(cache=True)
+def acrobot_reset(params, state, rng):
+    """Start hanging at rest, each of ``(θ1, θ2, θ̇1, θ̇2)`` ~ ``U(-noise, noise)``.
+
+    With ``start_float32`` the values are rounded to float32, as Gymnasium's
+    ``reset`` does (``uniform(...).astype(np.float32)``).
+    """
+    noise = params[P_START_NOISE]
+    for i in range(4):
+        x = uniform_range(rng, -noise, noise) if noise > 0.0 else 0.0
+        if params[P_START_F32] != 0.0:
+            x = np.float64(np.float32(x))
+        state[i] = x
+    state[S_HOLD] = 0.0
+    return _discrete_obs(params, state)
+
+
+@njit(cache=True)
+def in_goal_region(params, state):
+    """Balance: is the state within the tolerances of the upright rest ``(±π, 0, 0, 0)``?"""
+    return (
+        abs(wrap(state[S_TH1] - np.pi, -np.pi, np.pi)) <= params[P_TOL_TH1]
+        and abs(state[S_TH2]) <= params[P_TOL_TH2]
+        and abs(state[S_DTH1]) <= params[P_TOL_DTH1]
+        and abs(state[S_DTH2]) <= params[P_TOL_DTH2]
+    )
+
+
+@njit(cache=True)
+def acrobot_step(params, state, action, rng):
+    """Apply action ``action`` (torque ``torques[action]``) for one control period.
+
+    Swing-up: the goal is the tip above ``goal_height`` (Gymnasium's
+    ``-cos θ1 - cos(θ1 + θ2) > 1``). Balance: the goal is ``hold_steps``
+    consecutive actions ending in the goal region. The goal step returns
+    ``goal_reward`` and ``FLAG_GOAL | FLAG_TERMINATED``; any other step
+    ``step_reward`` and no flag (the step limit is the engine's).
+    """
+    advance(params, state, params[P_TORQUES + action])
+    if params[P_TASK] == TASK_SWINGUP:
+        goal = tip_height(params, state[S_TH1], state[S_TH2]) > params[P_GOAL_HEIGHT]
+    else:
+        if in_goal_region(params, state):
+            state[S_HOLD] += 1.0
+        else:
+            state[S_HOLD] = 0.0
+        goal = state[S_HOLD] >= params[P_HOLD]
+    obs = _discrete_obs(params, state)
+    if goal:
+        return obs, params[P_GOAL_REWARD], FLAG_GOAL | FLAG_TERMINATED
+    return obs, params[P_STEP_REWARD], 0
+
+
+# ----------------------------------------------------------------------------- options
+
+#: Physical constants of Sutton & Barto / Gymnasium Acrobot-v1 (DOMAINS.md section 3).
+PHYSICS = {
+    "l1": 1.0,  # m
+    "l2": 1.0,  # m
+    "m1": 1.0,  # kg
+    "m2": 1.0,  # kg
+    "lc1": 0.5,  # m
+    "lc2": 0.5,  # m
+    "i1": 1.0,  # kg m^2
+    "i2": 1.0,  # kg m^2
+    "g": 9.8,  # m/s^2
+    "max_vel1": 4 * np.pi,  # rad/s
+    "max_vel2": 9 * np.pi,  # rad/s
+}
+
+#: Defaults that differ by task (``None`` in :func:`make_kernel` picks these).
+TASK_DEFAULTS: dict[str, dict[str, Any]] = {
+    "swingup": {
+        "dt": 0.2,
+        "substeps": 1,
+        "start_noise": 0.1,
+        "start_float32": True,
+        "max_steps": 500,
+        "bins": (6, 6, 7, 7),
+        "velocity_range": None,  # the velocity limits
+    },
+    "balance": {
+        "dt": 0.05,
+        "substeps": 4,
+        "start_noise": 0.0,
+        "start_float32": False,
+        "max_steps": 20_000,
+        "bins": (6, 6, 7, 7),
+        "velocity_range": None,
+    },
+}
+
+
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ConfigError(f"{name} must be a real number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(f"{name} must be finite, got {value}")
+    return value
+
+
+def _positive(name: str, value: Any) -> float:
+    value = _number(name, value)
+    if value <= 0.0:
+        raise ConfigError(f"{name} must be > 0, got {value}")
+    return value
+
+
+def _integer(name: str, value: Any, low: int, high: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ConfigError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
+    if not low <= int(value) <= high:
+        raise ConfigError(f"{name} must be an integer in [{low}, {high}], got {value}")
+    return int(value)
+
+
+def _sequence(name: str, value: Any, length: int | None) -> tuple:
+    try:
+        items = tuple(value)
+    except TypeError:
+        raise ConfigError(f"{name} must be a sequence, got {value!r}") from None
+    if length is not None and len(items) != length:
+        raise ConfigError(f"{name} must have {length} entries, got {len(items)}")
+    return items
+
+
+def make_kernel(
+    task: str = "swingup",
+    *,
+    l1: float = PHYSICS["l1"],
+    l2: float = PHYSICS["l2"],
+    m1: float = PHYSICS["m1"],
+    m2: float = PHYSICS["m2"],
+    lc1: float = PHYSICS["lc1"],
+    lc2: float = PHYSICS["lc2"],
+    i1: float = PHYSICS["i1"],
+    i2: float = PHYSICS["i2"],
+    g: float = PHYSICS["g"],
+    max_vel1: float = PHYSICS["max_vel1"],
+    max_vel2: float = PHYSICS["max_vel2"],
+    dt: float | None = None,
+    substeps: int | None = None,
+    dynamics: str = "book",
+    torques: Sequence[float] = (-1.0, 0.0, 1.0),
+    start_noise: float | None = None,
+    start_float32: bool | None = None,
+    goal_height: float = 1.0,
+    goal_theta1_tol: float = 0.6,
+    goal_theta2_tol: float = 0.6,
+    goal_dtheta1_tol: float = 2.0,
+    goal_dtheta2_tol: float = 4.0,
+    hold_steps: int = 1,
+    step_reward: float = -1.0,
+    goal_reward: float = 0.0,
+    bins: Sequence[int] | None = None,
+    velocity_range: Sequence[float] | None = None,
+    max_steps: int | None = None,
+) -> KernelSpec:
+    """Build the Acrobot kernel.
+
+    Physics (defaults: Sutton & Barto 1998, section 11.3 = Gymnasium
+    ``Acrobot-v1``; DOMAINS.md section 3):
+
+    Args:
+        task: ``"swingup"`` (Gymnasium Acrobot-v1) or ``"balance"`` (the paper's task).
+        l1, l2: link lengths [m], > 0 (``l2`` enters only the tip height).
+        m1, m2: link masses [kg], > 0.
+        lc1, lc2: distance from a link's proximal joint to its centre of mass [m],
+            in ``(0, l1]`` and ``(0, l2]``.
+        i1, i2: moments of inertia of the links about their centres of mass [kg m²], > 0.
+        g: gravity [m/s²], > 0.
+        max_vel1, max_vel2: velocity limits [rad/s], > 0 (Gymnasium: 4π and 9π).
+        dt: length of one RK4 step [s], > 0. Default 0.2 (swing-up, Gymnasium)
+            or 0.05 (balance, Sutton & Barto's integration step).
+        substeps: RK4 steps per action, >= 1. Default 1 (swing-up) or 4 (balance:
+            the book's "an action every 4 steps", so one action lasts 0.2 s).
+        dynamics: ``"book"`` or ``"nips"`` (drops the θ̇1² term, Sutton 1996).
+        torques: the torque [N m] of each action; at least one non-zero, finite.
+        start_noise: each start variable ~ ``U(-noise, noise)`` around hanging at
+            rest, >= 0. Default 0.1 (swing-up, Gymnasium) or 0 (balance: the
+            paper's "starting from the rest position").
+        start_float32: round the start to float32 as Gymnasium does. Default
+            True for swing-up, False for balance.
+        goal_height: swing-up goal, tip height above the pivot [m] to exceed,
+            in ``(-(l1 + l2), l1 + l2)`` (Gymnasium: 1).
+        goal_theta1_tol, goal_theta2_tol: balance goal region, the largest
+            ``|θ1 − π|`` and ``|θ2|`` [rad], in ``(0, π]``.
+        goal_dtheta1_tol, goal_dtheta2_tol: balance goal region, the largest
+            ``|θ̇1|`` and ``|θ̇2|`` [rad/s], > 0.
+        hold_steps: balance goal, consecutive actions that must end in the
+            region, in ``[1, max_steps]``.
+        step_reward: reward of every step that does not reach the goal (−1).
+        goal_reward: reward of the step that reaches the goal (0, as
+            Gymnasium's terminal step: the return is then minus the number of
+            steps before the goal).
+        bins: bins of ``(θ1, θ2, θ̇1, θ̇2)`` of the discretiser, each in [1, 1000].
+        velocity_range: ``(r1, r2)``: the velocity bins cover ``[-r, r]``; each
+            > 0; default the velocity limits.
+        max_steps: episode step limit, >= 1. Default 500 (swing-up, Gymnasium) or
+            20,000 (balance, the paper).
+
+    The balance goal region and hold time, and why. Upright is
+    ``(θ1, θ2) = (π, 0)`` at rest. With at most 1 N·m at the elbow and one
+    decision every 0.2 s, the upright equilibrium (unstable eigenvalues
+    2.8 s⁻¹ and 1.9 s⁻¹ in the book model) is recoverable only from a few
+    hundredths of a radian, far inside one cell of any grid a tabular
+    learner can fill, so "keep it there" cannot mean "hold it indefinitely"
+    for the paper's Q(λ). The default region -- both links within 0.6 rad
+    (34°) of the upright line, link 1 slower than 2 rad/s and the elbow
+    slower than 4 rad/s -- is the state "up and nearly still" in which a
+    balancing controller (or a human-held pendulum) would take over, and it
+    is reached from rest by energy pumping within 20-40 s of simulated
+    time (tests/test_env_acrobot.py shows a controller doing it). The
+    episode ends there (the paper: "an episode ends at goal state").
+    ``hold_steps`` > 1 asks for that many consecutive actions in the region;
+    the default 1 reads the paper's goal as a state.
+    """
+    if task not in TASKS:
+        raise ConfigError(f"task must be one of {TASKS}, got {task!r}")
+    defaults = TASK_DEFAULTS[task]
+    dt = defaults["dt"] if dt is None else dt
+    substeps = defaults["substeps"] if substeps is None else substeps
+    start_noise = defaults["start_noise"] if start_noise is None else start_noise
+    start_float32 = defaults["start_float32"] if start_float32 is None else start_float32
+    max_steps = defaults["max_steps"] if max_steps is None else max_steps
+    bins = defaults["bins"] if bins is None else bins
+
+    l1 = _positive("l1", l1)
+    l2 = _positive("l2", l2)
+    m1 = _positive("m1", m1)
+    m2 = _positive("m2", m2)
+    lc1 = _positive("lc1", lc1)
+    lc2 = _positive("lc2", lc2)
+    if lc1 > l1:
+        raise ConfigError(f"lc1 must lie in (0, l1] = (0, {l1}], got {lc1}")
+    if lc2 > l2:
+        raise ConfigError(f"lc2 must lie in (0, l2] = (0, {l2}], got {lc2}")
+    i1 = _positive("i1", i1)
+    i2 = _positive("i2", i2)
+    g = _positive("g", g)
+    max_vel1 = _positive("max_vel1", max_vel1)
+    max_vel2 = _positive("max_vel2", max_vel2)
+    dt = _positive("dt", dt)
+    substeps = _integer("substeps", substeps, 1, 10_000)
+    if dynamics not in ("book", "nips"):
+        raise ConfigError(f"dynamics must be 'book' or 'nips', got {dynamics!r}")
+    torque_values = tuple(_number("torques", t) for t in _sequence("torques", torques, None))
+    if not 1 <= len(torque_values) <= 64:
+        raise ConfigError(f"torques must have 1 to 64 entries, got {len(torque_values)}")
+    if all(t == 0.0 for t in torque_values):
+        raise ConfigError("torques must hold a non-zero torque, or no goal can be reached from rest")
+    start_noise = _number("start_noise", start_noise)
+    if start_noise < 0.0:
+        raise ConfigError(f"start_noise must be >= 0, got {start_noise}")
+    if not isinstance(start_float32, bool | np.bool_):
+        raise ConfigError(f"start_float32 must be True or False, got {start_float32!r}")
+    max_steps = _integer("max_steps", max_steps, 1, 10**9)
+
+    reach = l1 + l2
+    goal_height = _number("goal_height", goal_height)
+    if not -reach < goal_height < reach:
+        raise ConfigError(
+            f"goal_height must lie in (-(l1 + l2), l1 + l2) = ({-reach}, {reach}) "
+            f"to be reachable, got {goal_height}"
+        )
+    tols = []
+    for name, v in (("goal_theta1_tol", goal_theta1_tol), ("goal_theta2_tol", goal_theta2_tol)):
+        v = _positive(name, v)
+        if v > np.pi:
+            raise ConfigError(f"{name} must lie in (0, pi], got {v}")
+        tols.append(v)
+    tols.append(_positive("goal_dtheta1_tol", goal_dtheta1_tol))
+    tols.append(_positive("goal_dtheta2_tol", goal_dtheta2_tol))
+    hold_steps = _integer("hold_steps", hold_steps, 1, max_steps)
+    step_reward = _number("step_reward", step_reward)
+    goal_reward = _number("goal_reward", goal_reward)
+
+    bin_counts = _sequence("bins", bins, 4)
+    bin_counts = tuple(_integer("bins", b, 1, 1000) for b in bin_counts)
+    if velocity_range is None:
+        velocity_range = (max_vel1, max_vel2)
+    vel_range = tuple(
+        _positive("velocity_range", r) for r in _sequence("velocity_range", velocity_range, 2)
+    )
+    n_states = int(np.prod(bin_counts))
+    if n_states > 2**31 - 1:
+        raise ConfigError(f"bins must give fewer than 2**31 states, got {n_states}")
+
+    params = np.zeros(dyn.P_TORQUES + len(torque_values), dtype=np.float64)
+    params[P_TASK] = TASKS.index(task)
+    params[dyn.P_L1] = l1
+    params[dyn.P_L2] = l2
+    params[dyn.P_M1] = m1
+    params[dyn.P_M2] = m2
+    params[dyn.P_LC1] = lc1
+    params[dyn.P_LC2] = lc2
+    params[dyn.P_I1] = i1
+    params[dyn.P_I2] = i2
+    params[dyn.P_G] = g
+    params[dyn.P_MAX_VEL1] = max_vel1
+    params[dyn.P_MAX_VEL2] = max_vel2
+    params[dyn.P_DT] = dt
+    params[dyn.P_SUBSTEPS] = substeps
+    params[dyn.P_BOOK] = 1.0 if dynamics == "book" else 0.0
+    params[P_START_NOISE] = start_noise
+    params[P_START_F32] = 1.0 if start_float32 else 0.0
+    params[P_GOAL_HEIGHT] = goal_height
+    params[P_TOL_TH1], params[P_TOL_TH2], params[P_TOL_DTH1], params[P_TOL_DTH2] = tols
+    params[P_HOLD] = hold_steps
+    params[P_STEP_REWARD] = step_reward
+    params[P_GOAL_REWARD] = goal_reward
+    params[P_BINS_TH1], params[P_BINS_TH2], params[P_BINS_DTH1], params[P_BINS_DTH2] = bin_counts
+    params[P_RANGE_DTH1], params[P_RANGE_DTH2] = vel_range
+    params[dyn.P_SQUARE] = 2.0
+    params[dyn.P_N_TORQUES] = len(torque_values)
+    params[P_TORQUES:] = torque_values
+
+    discretiser = AcrobotDiscretiser(bin_counts, vel_range)
+    return KernelSpec(
+        name=f"Acrobot {task}",
+        reset=acrobot_reset,
+        step=acrobot_step,
+        params=params,
+        state_size=STATE_SIZE,
+        n_states=n_states,
+        n_actions=len(torque_values),
+        max_steps=max_steps,
+        action_names=tuple(f"torque {t:+g}" for t in torque_values),
+        features=AcrobotFeatures(discretiser),
+        feature_names=FEATURE_NAMES,
+    )
+
+
+def discretiser_of(kernel: KernelSpec) -> AcrobotDiscretiser:
+    """The discretiser an Acrobot kernel was built with."""
+    features = kernel.features
+    if not isinstance(features, AcrobotFeatures):
+        raise ConfigError(f"kernel {kernel.name!r} is not an Acrobot kernel")
+    return features.discretiser
+
+
+# ----------------------------------------------------------------------------- Gymnasium face
+
+
+class AcrobotEnv(KernelEnv):
+    """Gymnasium face of the Acrobot kernel (``gymnasium.make("tlharl/Acrobot-v0", ...)``).
+
+    Every keyword of :func:`make_kernel` is a constructor argument. The
+    observation is continuous (see the module docstring); ``self.discretiser``
+    maps it to the kernel's discrete state, and ``info["discrete_obs"]``
+    carries that state as the kernel returned it.
+    """
+
+    def __init__(
+        self,
+        task: str = "swingup",
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        **options: Any,
+    ) -> None:
+        if render_mode is not None:
+            raise ConfigError(f"render_mode must be None (no rendering), got {render_mode!r}")
+        super().__init__(make_kernel(task, **options), max_episode_steps)
+        self.render_mode = None
+        self.task = task
+        self.discretiser = discretiser_of(self.kernel)
+        p = self.kernel.params
+        if task == "swingup":
+            high = np.array(
+                [1.0, 1.0, 1.0, 1.0, p[dyn.P_MAX_VEL1], p[dyn.P_MAX_VEL2]], dtype=np.float32
+            )
+            self.observation_space = gym.spaces.Box(low=-high, high=high, dtype=np.float32)
+            self._obs_buf = np.zeros(6, dtype=np.float64)
+            self._dtype = np.float32
+        else:
+            high = np.array([np.pi, np.pi, p[dyn.P_MAX_VEL1], p[dyn.P_MAX_VEL2]])
+            self.observation_space = gym.spaces.Box(low=-high, high=high, dtype=np.float64)
+            self._obs_buf = np.zeros(4, dtype=np.float64)
+            self._dtype = np.float64
+
+    def _observation(self, obs: int) -> np.ndarray:
+        observe(self.kernel.params, self._state, self._obs_buf)
+        return self._obs_buf.astype(self._dtype)
+
+    def set_state(self, state: Sequence[float]) -> np.ndarray:
+        """Put the pendulum at ``(θ1, θ2, θ̇1, θ̇2)`` and return its observation.
+
+        The counterpart of assigning Gymnasium's ``env.unwrapped.state``; the
+        balance hold counter restarts at 0. Call :meth:`reset` first.
+        """
+        x = np.asarray(state, dtype=np.float64).reshape(-1)
+        if x.shape[0] != 4 or not np.all(np.isfinite(x)):
+            raise ConfigError(f"state must be 4 finite numbers (θ1, θ2, θ̇1, θ̇2), got {state!r}")
+        if self._rng is None:
+            raise gym.error.ResetNeeded("call reset() before set_state()")
+        self._state[:4] = x
+        self._state[S_HOLD] = 0.0
+        self._obs = int(_discrete_obs(self.kernel.params, self._state))
+        return self._observation(self._obs)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        observation, info = super().reset(seed=seed, options=options)
+        info["discrete_obs"] = self._obs
+        return observation, info
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = super().step(action)
+        info["discrete_obs"] = self._obs
+        return observation, reward, terminated, truncated, info
