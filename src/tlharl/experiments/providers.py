@@ -1,0 +1,250 @@
+"""The registry of heuristic providers: where an HA learner's suggestions come from.
+
+An HA learner (HAQL, HAQ(λ), Eq. 5–6) needs π^H(s), the action the
+heuristic suggests in each state. A *provider* computes that table once per
+experiment, before any session runs::
+
+    fn(kernel: KernelSpec, options: dict, seed: int, workdir: Path) -> np.ndarray
+
+returning an ``int64`` array of length ``kernel.n_states`` holding an action
+or ``-1`` ("no suggestion": plain ε-greedy there, Algorithm 4). A provider
+may write artefacts into ``workdir`` (a case base JSON, a source Q table,
+...) and reuse them when a run resumes. For TLHAQL / TLHAQ(λ) the provider
+is the whole Algorithm-3 pipeline (learn the source task, build the case
+base, map and retrieve); for HAQL a hand-written rule.
+
+Providers are registered by name, either as a callable or lazily as a
+``"module:function"`` string (imported on first use)::
+
+    register_provider("kilobot-hand", "tlharl.envs.kilobot:hand_heuristic")
+
+This module ships one generic provider, ``"model-value-iteration"``
+(:func:`model_value_iteration`).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tlharl.envs.base import FLAG_RESTART, FLAG_TERMINATED, FLAG_TRUNCATED, KernelSpec
+from tlharl.errors import ConfigError, SpecError, TlharlError
+from tlharl.rng import new_rng
+
+ProviderFn = Callable[[KernelSpec, dict, int, Path], np.ndarray]
+
+_REGISTRY: dict[str, ProviderFn | str] = {}
+
+
+def register_provider(name: str, fn: ProviderFn | str, *, replace: bool = False) -> None:
+    """Register a heuristic provider under ``name``.
+
+    Args:
+        name: the name specs use (``provider = "NAME"``).
+        fn: the provider, or a ``"module:function"`` string imported on first use.
+        replace: allow replacing an existing registration.
+
+    Raises:
+        ConfigError: empty name, a non-callable ``fn``, or a name already taken.
+    """
+    if not isinstance(name, str) or not name.strip():
+        raise ConfigError(f"provider name must be a non-empty string, got {name!r}")
+    if isinstance(fn, str):
+        if fn.count(":") != 1 or not all(fn.split(":")):
+            raise ConfigError(
+                f"provider {name!r}: a lazy provider is 'module:function', got {fn!r}"
+            )
+    elif not callable(fn):
+        raise ConfigError(f"provider {name!r} must be callable or 'module:function'")
+    if name in _REGISTRY and not replace and _REGISTRY[name] is not fn:
+        raise ConfigError(f"provider {name!r} is already registered (pass replace=True)")
+    _REGISTRY[name] = fn
+
+
+def unregister_provider(name: str) -> None:
+    """Remove a registration (no error when absent)."""
+    _REGISTRY.pop(name, None)
+
+
+def registered_providers() -> tuple[str, ...]:
+    """The registered provider names, sorted."""
+    return tuple(sorted(_REGISTRY))
+
+
+def get_provider(name: str) -> ProviderFn:
+    """The provider called ``name``.
+
+    Raises:
+        SpecError: no such provider (the message lists the registered ones), or
+            its lazy ``module:function`` cannot be imported.
+    """
+    try:
+        fn = _REGISTRY[name]
+    except KeyError:
+        raise SpecError(
+            f"heuristic provider {name!r} is not registered; registered: "
+            f"{', '.join(registered_providers()) or 'none'}"
+        ) from None
+    if isinstance(fn, str):
+        module, attr = fn.split(":")
+        try:
+            fn = getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError) as exc:
+            raise SpecError(
+                f"heuristic provider {name!r} ({module}:{attr}) is not available: {exc}"
+            ) from None
+        _REGISTRY[name] = fn
+    return fn
+
+
+def compute_suggestions(
+    name: str, kernel: KernelSpec, options: Mapping[str, Any], seed: int, workdir: Path
+) -> np.ndarray:
+    """Run provider ``name`` and check what it returns.
+
+    Returns:
+        A read-only ``int64`` array of length ``kernel.n_states``, values in
+        ``[-1, n_actions)``.
+
+    Raises:
+        SpecError: unknown provider, or the provider rejected its options
+            (any :class:`~tlharl.errors.TlharlError` it raises is re-raised
+            as a SpecError naming the provider).
+        TypeError: the provider returned something that is not such a table
+            (a bug in the provider, not bad input).
+    """
+    fn = get_provider(name)
+    workdir = Path(workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    try:
+        table = fn(kernel, dict(options), int(seed), workdir)
+    except SpecError:
+        raise
+    except TlharlError as exc:
+        raise SpecError(f"heuristic provider {name!r}: {exc}") from None
+    table = np.asarray(table)
+    if table.shape != (kernel.n_states,) or not np.issubdtype(table.dtype, np.integer):
+        raise TypeError(
+            f"provider {name!r} returned {table.dtype} {table.shape}; expected an "
+            f"integer array of shape ({kernel.n_states},)"
+        )
+    if table.size and (table.min() < -1 or table.max() >= kernel.n_actions):
+        raise TypeError(f"provider {name!r} returned actions outside [-1, {kernel.n_actions})")
+    table = np.ascontiguousarray(table, dtype=np.int64)
+    table.setflags(write=False)
+    return table
+
+
+# --------------------------------------------------------------------------- built-in provider
+
+
+def _option(options: dict, key: str, default: Any, kind: type, low: float, high: float) -> Any:
+    value = options.pop(key, default)
+    ok = (not isinstance(value, bool)) and isinstance(value, int | float if kind is float else int)
+    if not ok or not low <= value <= high:
+        raise ConfigError(
+            f"model-value-iteration: {key} must be a{'n integer' if kind is int else ' number'}"
+            f" in [{low:g}, {high:g}], got {value!r}"
+        )
+    return kind(value)
+
+
+def model_value_iteration(
+    kernel: KernelSpec, options: dict, seed: int, workdir: Path
+) -> np.ndarray:
+    """Suggestions from a model learned by random exploration, solved by value iteration.
+
+    A generic, domain-free heuristic for HAQL's baseline role: run
+    ``episodes`` episodes of uniformly random actions through the kernel,
+    estimate the mean reward R̂(s, a) and the transition frequencies
+    P̂(s' | s, a) (transitions flagged terminal or restart do not bootstrap,
+    as in the learners), solve Q̂* = R̂ + γ P̂ V̂ by value iteration (Bellman
+    1957; Sutton & Barto 2018, Sect. 4.4) and suggest argmax_a Q̂*(s, a) over
+    the actions tried in ``s``. States never visited, or whose tried actions
+    all have the same value within ``tie``, get −1 (no suggestion).
+
+    Options: ``episodes`` (default 200, in [1, 10⁶]), ``gamma`` (0.95, in
+    [0, 0.9999]), ``max_steps`` (the kernel's), ``tol`` (1e-9), ``tie`` (1e-9).
+    The environment's generator is ``new_rng(seed, 1)`` and the action
+    choice's ``new_rng(seed, 0)``.
+    """
+    from tlharl.rng import randint
+
+    options = dict(options)
+    episodes = _option(options, "episodes", 200, int, 1, 1_000_000)
+    gamma = _option(options, "gamma", 0.95, float, 0.0, 0.9999)
+    max_steps = _option(options, "max_steps", kernel.max_steps, int, 1, 10**9)
+    tol = _option(options, "tol", 1e-9, float, 0.0, 1.0)
+    tie = _option(options, "tie", 1e-9, float, 0.0, 1e9)
+    if options:
+        raise ConfigError(
+            f"model-value-iteration: unknown option(s) {', '.join(sorted(options))};"
+            " accepted: episodes, gamma, max_steps, tol, tie"
+        )
+
+    n_s, n_a = kernel.n_states, kernel.n_actions
+    act_rng, env_rng = new_rng(seed, 0), new_rng(seed, 1)
+    state = np.zeros(kernel.state_size, dtype=np.float64)
+    sa_list: list[int] = []
+    nxt_list: list[int] = []
+    rew_list: list[float] = []
+    boot_list: list[bool] = []
+    for _ in range(episodes):
+        s = int(kernel.reset(kernel.params, state, env_rng))
+        for _t in range(max_steps):
+            a = int(randint(act_rng, n_a))
+            s2, r, flags = kernel.step(kernel.params, state, a, env_rng)
+            s2 = int(s2)
+            sa_list.append(s * n_a + a)
+            nxt_list.append(s2)
+            rew_list.append(float(r))
+            boot_list.append(not (flags & (FLAG_TERMINATED | FLAG_RESTART)))
+            s = s2
+            if flags & (FLAG_TERMINATED | FLAG_TRUNCATED):
+                break
+
+    sa = np.asarray(sa_list, dtype=np.int64)
+    nxt = np.asarray(nxt_list, dtype=np.int64)
+    rew = np.asarray(rew_list, dtype=np.float64)
+    boot = np.asarray(boot_list, dtype=bool)
+    visits = np.bincount(sa, minlength=n_s * n_a).astype(np.float64)
+    tried = visits > 0
+    r_hat = np.divide(
+        np.bincount(sa, weights=rew, minlength=n_s * n_a),
+        visits,
+        out=np.zeros(n_s * n_a),
+        where=tried,
+    )
+    # Sparse P̂ over bootstrapping transitions: unique (s·a, s') pairs with their probability.
+    if boot.any():
+        pairs, counts = np.unique(np.stack([sa[boot], nxt[boot]]), axis=1, return_counts=True)
+    else:
+        pairs, counts = np.zeros((2, 0), dtype=np.int64), np.zeros(0, dtype=np.int64)
+    p_sa, p_next = pairs[0], pairs[1]
+    p = counts / visits[p_sa]
+
+    v = np.zeros(n_s)
+    q = np.full(n_s * n_a, -np.inf)
+    for _ in range(100_000):
+        q_tried = r_hat + gamma * np.bincount(p_sa, weights=p * v[p_next], minlength=n_s * n_a)
+        q = np.where(tried, q_tried, -np.inf)
+        best = q.reshape(n_s, n_a).max(axis=1)
+        v_new = np.where(np.isfinite(best), best, 0.0)
+        done = np.max(np.abs(v_new - v)) <= tol
+        v = v_new
+        if done:
+            break
+
+    q2 = q.reshape(n_s, n_a)
+    suggested = np.argmax(q2, axis=1).astype(np.int64)
+    low = np.where(tried.reshape(n_s, n_a), q2, np.inf).min(axis=1)
+    high = q2.max(axis=1)
+    suggested[~np.isfinite(high) | (high - low <= tie)] = -1
+    return suggested
+
+
+register_provider("model-value-iteration", model_value_iteration)

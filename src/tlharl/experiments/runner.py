@@ -1,0 +1,426 @@
+"""The runner: every (algorithm, session) unit of an experiment, on one of three backends.
+
+Unit ``(a, i)`` is session ``i`` of algorithm ``a``: a fresh learner run for
+``spec.episodes`` episodes by :func:`tlharl.learn.run_session` with seed
+``tlharl.rng.session_seed(spec.seed, i)`` — the same seed for every
+algorithm, as the paper compares the algorithms over the same number of
+independent sessions (Sect. 5). A unit depends on nothing but its task, so
+the backends — ``serial`` (this process), ``processes`` (a
+``ProcessPoolExecutor``, forkserver/spawn, all cores; the default) and
+``ray`` (a local or remote Ray cluster) — give identical results.
+
+Before any unit runs, every problem that bad input can cause is checked
+(environment and options, learner parameters, heuristic providers) and each
+HA learner's suggestion table is computed once in this process and stored
+(:mod:`.providers`). Each finished unit is then written atomically by this
+process (:mod:`.store`); a rerun into the same folder skips the finished
+ones, and the merged ``results.parquet`` is identical to an uninterrupted
+run's.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import os
+import signal
+import socket
+import sys
+import time
+import zlib
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tlharl.envs.base import KernelSpec
+from tlharl.errors import ConfigError, SpecError, TlharlError
+from tlharl.experiments.providers import compute_suggestions, get_provider
+from tlharl.experiments.spec import EnvSpec, ExperimentSpec
+from tlharl.experiments.store import ResultStore
+from tlharl.rng import mix_seed, session_seed
+
+BACKENDS = ("serial", "processes", "ray")
+#: Seed stream of the heuristic providers: provider seed = mix_seed(base, stream, crc32(key)).
+PROVIDER_STREAM = 0x48_45_55_52  # "HEUR"
+
+
+# --------------------------------------------------------------------------- environments
+
+
+def make_kernel(env: EnvSpec) -> KernelSpec:
+    """The compiled kernel of a spec's environment (``make_kernel(**options)`` of its module).
+
+    Raises:
+        SpecError: unknown id, a domain module that is not available, or
+            options its ``make_kernel`` does not accept or rejects.
+    """
+    import importlib
+
+    from tlharl.envs.registration import ENVIRONMENTS
+
+    try:
+        module_name = ENVIRONMENTS[env.id].split(":")[0]
+    except KeyError:
+        raise SpecError(
+            f"unknown environment {env.id!r}; accepted: {', '.join(sorted(ENVIRONMENTS))}"
+        ) from None
+    try:
+        module = importlib.import_module(module_name)
+        factory = module.make_kernel
+    except (ImportError, AttributeError) as exc:
+        raise SpecError(
+            f"environment {env.id!r} is not available yet ({module_name}: {exc})"
+        ) from None
+    try:
+        inspect.signature(factory).bind(**env.options)
+    except TypeError:
+        accepted = [p for p in inspect.signature(factory).parameters]
+        unknown = [k for k in env.options if k not in accepted]
+        raise SpecError(
+            f"env.options of {env.id!r}: unknown option(s) {', '.join(unknown)}; "
+            f"accepted: {', '.join(accepted)}"
+        ) from None
+    try:
+        return factory(**env.options)
+    except TlharlError as exc:
+        raise SpecError(f"env.options of {env.id!r}: {exc}") from None
+
+
+_KERNELS: dict[str, KernelSpec] = {}
+
+
+def _cached_kernel(env_id: str, options: dict[str, Any]) -> KernelSpec:
+    """One kernel per (id, options) per process: workers build it once."""
+    key = json.dumps([env_id, options], sort_keys=True)
+    if key not in _KERNELS:
+        _KERNELS[key] = make_kernel(EnvSpec(env_id, options))
+    return _KERNELS[key]
+
+
+# --------------------------------------------------------------------------- units
+
+
+@dataclass(frozen=True)
+class UnitTask:
+    """Everything a worker needs to run one (algorithm, session) unit; small and picklable."""
+
+    algorithm_index: int
+    session: int
+    seed: int
+    episodes: int
+    env_id: str
+    env_options: dict[str, Any]
+    algo: str
+    params: dict[str, Any]
+    suggested: np.ndarray | None = None
+
+
+def run_unit(task: UnitTask) -> tuple[int, int, int, dict[str, np.ndarray]]:
+    """Run one unit; returns ``(algorithm_index, session, seed, metrics)``."""
+    from tlharl.learn import LearnerConfig, run_session
+
+    kernel = _cached_kernel(task.env_id, task.env_options)
+    config = LearnerConfig(algo=task.algo, **task.params)
+    result = run_session(
+        kernel, config, seed=task.seed, episodes=task.episodes, suggested=task.suggested
+    )
+    return task.algorithm_index, task.session, task.seed, dict(result.metrics)
+
+
+def _worker_init() -> None:
+    # Ctrl-C reaches the whole process group; only the parent handles it (and ends the workers).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+# --------------------------------------------------------------------------- backends
+
+
+def _serial(tasks: Sequence[UnitTask], workers: int, address: str | None) -> Iterator[tuple]:
+    for task in tasks:
+        yield run_unit(task)
+
+
+def _processes(tasks: Sequence[UnitTask], workers: int, address: str | None) -> Iterator[tuple]:
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    if not tasks:
+        return
+    methods = mp.get_all_start_methods()
+    ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+    if ctx.get_start_method() == "forkserver":
+        ctx.set_forkserver_preload(["tlharl.experiments.runner"])
+    pool = ProcessPoolExecutor(
+        max_workers=max(1, min(workers, len(tasks))), mp_context=ctx, initializer=_worker_init
+    )
+    clean = False
+    try:
+        pending = {pool.submit(run_unit, t) for t in tasks}
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                yield fut.result()
+        clean = True
+    finally:
+        if clean:
+            pool.shutdown(wait=True)
+        else:  # interrupted or failed: drop queued units, stop the running ones
+            for proc in list(getattr(pool, "_processes", {}).values()):
+                proc.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _check_reachable(address: str) -> None:
+    """Fail fast (one line) when a Ray address does not answer on TCP."""
+    if address == "auto":
+        return
+    hostport = address.split("://", 1)[-1]
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit() or not host:
+        raise ConfigError(f"--address must be HOST:PORT, ray://HOST:PORT or auto, got {address!r}")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=5):
+            pass
+    except OSError as exc:
+        raise ConfigError(
+            f"cannot reach the Ray cluster at {address}: {exc.strerror or exc}; "
+            "start one with `ray start --head` or omit --address for a local "
+            "instance"
+        ) from None
+
+
+def _ray(tasks: Sequence[UnitTask], workers: int, address: str | None) -> Iterator[tuple]:
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError("the ray backend needs Ray: pip install 'tlharl[ray]'") from None
+    if not tasks:
+        return
+    started = False
+    if not ray.is_initialized():
+        if address is not None:
+            _check_reachable(address)
+        try:
+            if address is None:
+                ray.init(
+                    num_cpus=workers,
+                    include_dashboard=False,
+                    log_to_driver=False,
+                    configure_logging=False,
+                )
+            else:
+                ray.init(address=address, log_to_driver=False, configure_logging=False)
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ConfigError(
+                f"cannot start or join Ray at {address or 'a local instance'}: {first}"
+            ) from None
+        started = True
+    remote = ray.remote(num_cpus=1, max_retries=0)(run_unit)
+    refs = [remote.remote(t) for t in tasks]
+    try:
+        while refs:
+            done, refs = ray.wait(refs, num_returns=1)
+            for ref in done:
+                yield ray.get(ref)
+    finally:
+        for ref in refs:
+            ray.cancel(ref, force=True)
+        if started:
+            ray.shutdown()
+
+
+_BACKENDS = {"serial": _serial, "processes": _processes, "ray": _ray}
+
+
+# --------------------------------------------------------------------------- the run
+
+
+@dataclass
+class RunSummary:
+    """What a run did."""
+
+    directory: Path
+    results: Path
+    units_total: int
+    units_computed: int
+    units_resumed: int
+    seconds: float
+    backend: str
+
+
+def check_runnable(spec: ExperimentSpec) -> KernelSpec:
+    """Everything that can be checked without running: env, learners, providers.
+
+    Returns the environment's kernel. Raises SpecError on the first problem.
+    """
+    kernel = make_kernel(spec.env)
+    for algorithm in spec.algorithms:
+        algorithm.learner_config()
+        if algorithm.provider is not None:
+            try:
+                get_provider(algorithm.provider)
+            except SpecError as exc:
+                raise SpecError(
+                    f"experiment {spec.name!r}, algorithm {algorithm.name!r}: {exc}"
+                ) from None
+    return kernel
+
+
+def provider_seed(spec: ExperimentSpec, key: str) -> int:
+    """The seed handed to a heuristic provider (equal sources share it, and their table)."""
+    return mix_seed(spec.seed, PROVIDER_STREAM, zlib.crc32(key.encode()))
+
+
+def _suggestions(
+    spec: ExperimentSpec, kernel: KernelSpec, store: ResultStore
+) -> dict[str, np.ndarray]:
+    tables: dict[str, np.ndarray] = {}
+    for algorithm in spec.algorithms:
+        key = algorithm.heuristic_key()
+        if key is None or key in tables:
+            continue
+        table = store.load_heuristic(key)
+        if table is None or table.shape != (kernel.n_states,):
+            seed = provider_seed(spec, key)
+            _, workdir = store.heuristic_paths(key)
+            try:
+                table = compute_suggestions(
+                    algorithm.provider, kernel, algorithm.provider_options, seed, workdir
+                )
+            except SpecError as exc:
+                raise SpecError(
+                    f"experiment {spec.name!r}, algorithm {algorithm.name!r}: {exc}"
+                ) from None
+            store.save_heuristic(
+                key,
+                table,
+                {
+                    "provider": algorithm.provider,
+                    "options": algorithm.provider_options,
+                    "seed": seed,
+                    "states": int(kernel.n_states),
+                    "suggested_states": int(np.count_nonzero(table >= 0)),
+                },
+            )
+        tables[key] = np.ascontiguousarray(table, dtype=np.int64)
+    return tables
+
+
+def unit_tasks(spec: ExperimentSpec, suggestions: dict[str, np.ndarray]) -> list[UnitTask]:
+    """Every unit of ``spec``, session-major (so a partial run covers all algorithms)."""
+    tasks = []
+    for session in range(spec.sessions):
+        seed = session_seed(spec.seed, session)
+        for a, algorithm in enumerate(spec.algorithms):
+            key = algorithm.heuristic_key()
+            tasks.append(
+                UnitTask(
+                    algorithm_index=a,
+                    session=session,
+                    seed=seed,
+                    episodes=spec.episodes,
+                    env_id=spec.env.id,
+                    env_options=dict(spec.env.options),
+                    algo=algorithm.algo,
+                    params=dict(algorithm.params),
+                    suggested=None if key is None else suggestions[key],
+                )
+            )
+    return tasks
+
+
+def run_experiment(
+    spec: ExperimentSpec,
+    directory: str | Path,
+    *,
+    backend: str = "processes",
+    address: str | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+) -> RunSummary:
+    """Run (or resume) ``spec`` into ``directory`` and merge its results.
+
+    Args:
+        spec: the experiment.
+        directory: its folder (created; see :mod:`.store` for the layout).
+        backend: ``"serial"``, ``"processes"`` or ``"ray"``.
+        address: a Ray cluster address (``--backend ray`` only); ``None`` starts
+            a local instance with ``workers`` CPUs.
+        workers: parallel workers (default: every core of this machine).
+        progress: show a progress bar (tqdm, on stderr) with the ETA over units.
+
+    Raises:
+        SpecError: the spec cannot run (see :func:`check_runnable`) or the folder
+            holds other results; ConfigError: a bad backend, address or worker count.
+        KeyboardInterrupt: after Ctrl-C; the finished units are kept and a
+            rerun resumes.
+    """
+    if backend not in _BACKENDS:
+        raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+    if address is not None and backend != "ray":
+        raise ConfigError("--address applies only to --backend ray")
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"workers must be an integer >= 1, got {workers!r}")
+
+    kernel = check_runnable(spec)
+    t0 = time.perf_counter()
+    with ResultStore.open(directory, spec) as store:
+        suggestions = _suggestions(spec, kernel, store)
+        tasks = unit_tasks(spec, suggestions)
+        todo = [t for t in tasks if not store.unit_done(t.algorithm_index, t.session)]
+        resumed = len(tasks) - len(todo)
+        computed = 0
+        bar = _progress_bar(spec, len(tasks), resumed, progress)
+        try:
+            for a, s, seed, metrics in _BACKENDS[backend](todo, workers, address):
+                store.write_unit(a, s, seed, metrics)
+                computed += 1
+                bar.update(1)
+        finally:
+            bar.close()
+            seconds = time.perf_counter() - t0
+            store.record_run(
+                {
+                    "started": time.strftime(
+                        "%Y-%m-%dT%H:%M:%S%z", time.localtime(time.time() - seconds)
+                    ),
+                    "backend": backend,
+                    "workers": workers if backend != "serial" else 1,
+                    "units_computed": computed,
+                    "units_resumed": resumed,
+                    "complete": resumed + computed == len(tasks),
+                    "seconds": round(seconds, 3),
+                }
+            )
+        results = store.merge()
+    return RunSummary(
+        directory=Path(directory),
+        results=results,
+        units_total=len(tasks),
+        units_computed=computed,
+        units_resumed=resumed,
+        seconds=time.perf_counter() - t0,
+        backend=backend,
+    )
+
+
+def _progress_bar(spec: ExperimentSpec, total: int, done: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        initial=done,
+        desc=spec.name,
+        unit="unit",
+        disable=not enabled,
+        file=sys.stderr,
+        dynamic_ncols=True,
+        smoothing=0.05,
+        postfix={"episodes/unit": spec.episodes},
+    )

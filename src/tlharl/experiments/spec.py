@@ -1,0 +1,611 @@
+"""Experiment specs: what to run, how many times, and what to test.
+
+An experiment (Bianchi et al. 2017, Sect. 5) is one environment, several
+learners — Q-learning, Q(λ), HAQL, HAQ(λ); TLHAQL and TLHAQ(λ) are the HA
+learners fed with a case-based suggestion table — each run for ``sessions``
+independent training sessions of ``episodes`` episodes, one metric compared
+episode by episode with Welch's t (Eq. 8) at a significance level.
+
+A spec is written as TOML (or chosen by preset name, :mod:`.presets`)::
+
+    name = "frozenlake-demo"           # [a-z0-9][a-z0-9._-]*: also the folder name
+    title = "..."                      # optional, for the report
+    description = "..."                # optional
+    sessions = 30
+    episodes = 200
+    seed = 2017                        # base seed; session i uses session_seed(seed, i)
+    metric = "goals"                   # one of tlharl.learn's per-episode metrics
+    better = "higher"                  # or "lower"
+    significance = 0.01                # in (0, 0.5]
+    sided = "two"                      # "two" | "one" (see tlharl.stats)
+    comparisons = [["HAQL", "Q"]]      # pairs (first, second): T = (first − second) / SE
+
+    [quick]                            # the reduced scale of --quick (optional)
+    sessions = 6
+    episodes = 40
+
+    [env]
+    id = "tlharl/FrozenLake-v0"
+    options = { map_name = "4x4" }     # keyword arguments of the domain's make_kernel
+
+    [learner]                          # defaults for every algorithm (optional)
+    alpha = 0.1
+    gamma = 0.9
+
+    [[algorithms]]
+    name = "HAQL"                      # the label in tables and figures
+    algo = "haql"                      # q | qlambda | haql | haqlambda
+    provider = "model-value-iteration" # heuristic provider (HA learners only)
+    provider_options = { episodes = 200 }
+    params = { eta = 1.0 }             # tlharl.learn.LearnerConfig parameters
+
+    [[claims]]                         # handed to tlharl.report.Claim(**claim)
+    ...
+
+Learner parameters that do not apply to an algorithm (``lam`` for Q-learning,
+``eta`` for Q(λ), ...) are refused when written on the algorithm and skipped
+when they come from ``[learner]``. The canonical dict form
+(:meth:`ExperimentSpec.to_dict`) has every default merged in, so two spellings
+of the same experiment compare, hash and store alike.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import re
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tlharl.errors import ConfigError, SpecError
+
+#: The learner algorithms (``tlharl.learn.LearnerConfig.algo``).
+ALGOS = ("q", "qlambda", "haql", "haqlambda")
+#: Algorithms whose action choice uses a heuristic (Eq. 5) and so need a provider.
+HEURISTIC_ALGOS = frozenset({"haql", "haqlambda"})
+#: Algorithms with eligibility traces (Eq. 3–4).
+TRACE_ALGOS = frozenset({"qlambda", "haqlambda"})
+#: Per-episode metrics recorded by the learners (docs/architecture.md, contract 2).
+METRICS = ("steps", "return", "goals", "events", "terminated", "max_delta_q")
+#: Learner parameters meaningful only with traces, resp. only with a heuristic.
+TRACE_PARAMETERS = frozenset({"lam", "trace_decay", "traces", "cut", "trace_cutoff"})
+HEURISTIC_PARAMETERS = frozenset({"xi", "eta", "heuristic", "h_suggested", "h_other"})
+
+_NAME = re.compile(r"^[a-z0-9][a-z0-9._-]{0,63}$")
+_TOP_KEYS = (
+    "name",
+    "title",
+    "description",
+    "sessions",
+    "episodes",
+    "seed",
+    "metric",
+    "better",
+    "significance",
+    "sided",
+    "comparisons",
+    "quick",
+    "env",
+    "learner",
+    "algorithms",
+    "claims",
+)
+_ALGORITHM_KEYS = ("name", "algo", "provider", "provider_options", "params")
+_MAX_SEED = 2**63 - 1
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _learner_fields() -> dict[str, Any]:
+    """Name -> default of every ``LearnerConfig`` parameter except ``algo``."""
+    from tlharl.learn.config import LearnerConfig
+
+    return {f.name: f.default for f in dataclasses.fields(LearnerConfig) if f.name != "algo"}
+
+
+def _applies(parameter: str, algo: str) -> bool:
+    """Whether a learner parameter has any effect on ``algo``."""
+    if parameter in TRACE_PARAMETERS:
+        return algo in TRACE_ALGOS
+    if parameter in HEURISTIC_PARAMETERS:
+        return algo in HEURISTIC_ALGOS
+    return True
+
+
+class _Where:
+    """Builds SpecError messages that say which file and which key is wrong."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def error(self, where: str, problem: str) -> SpecError:
+        return SpecError(
+            f"{self.source}: {where}: {problem}" if where else f"{self.source}: {problem}"
+        )
+
+    def table(self, value: Any, where: str) -> dict[str, Any]:
+        if not isinstance(value, Mapping):
+            raise self.error(where, f"must be a table, got {_kind(value)}")
+        for key in value:
+            if not isinstance(key, str):
+                raise self.error(where, f"keys must be strings, got {key!r}")
+        return dict(value)
+
+    def keys(self, table: Mapping[str, Any], accepted: tuple[str, ...], where: str) -> None:
+        unknown = [k for k in table if k not in accepted]
+        if unknown:
+            raise self.error(
+                where,
+                f"unknown key(s) {', '.join(map(repr, unknown))}; accepted: {', '.join(accepted)}",
+            )
+
+    def string(self, value: Any, where: str, choices: tuple[str, ...] | None = None) -> str:
+        if not isinstance(value, str):
+            raise self.error(where, f"must be a string, got {_kind(value)}")
+        if choices is not None and value not in choices:
+            raise self.error(where, f"must be one of {', '.join(choices)}; got {value!r}")
+        return value
+
+    def count(self, value: Any, where: str, minimum: int = 1) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(where, f"must be an integer >= {minimum}, got {_kind(value)}")
+        if value < minimum:
+            raise self.error(where, f"must be an integer >= {minimum}, got {value}")
+        return value
+
+    def plain(self, value: Any, where: str) -> Any:
+        """A JSON-able copy of a TOML value (no dates, finite or infinite floats kept)."""
+        if isinstance(value, Mapping):
+            return {k: self.plain(v, f"{where}.{k}") for k, v in self.table(value, where).items()}
+        if isinstance(value, list | tuple):
+            return [self.plain(v, f"{where}[{i}]") for i, v in enumerate(value)]
+        if isinstance(value, bool | int | float | str):
+            return value
+        raise self.error(
+            where,
+            f"values must be strings, numbers, booleans, arrays or tables, got {_kind(value)}",
+        )
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return f"boolean {str(value).lower()}"
+    if isinstance(value, int | float):
+        return f"number {value!r}"
+    if isinstance(value, str):
+        return f"string {value!r}"
+    if isinstance(value, Mapping):
+        return "a table"
+    if isinstance(value, list | tuple):
+        return "an array"
+    return type(value).__name__
+
+
+def _canonical_json(data: Any) -> str:
+    return json.dumps(
+        data, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=True
+    )
+
+
+# --------------------------------------------------------------------------- the spec
+
+
+@dataclass(frozen=True)
+class Scale:
+    """A number of sessions and of episodes per session."""
+
+    sessions: int
+    episodes: int
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    """A tlharl environment id and the keyword options of its ``make_kernel``."""
+
+    id: str
+    options: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class AlgorithmSpec:
+    """One learner of an experiment.
+
+    Attributes:
+        name: the label in tables and figures ("TLHAQL", "Q(λ)", ...).
+        algo: ``"q"``, ``"qlambda"``, ``"haql"`` or ``"haqlambda"``.
+        params: every ``LearnerConfig`` parameter that applies to ``algo``
+            (defaults merged in).
+        provider: the heuristic provider of an HA learner (:mod:`.providers`),
+            ``None`` for Q-learning and Q(λ).
+        provider_options: the provider's options.
+    """
+
+    name: str
+    algo: str
+    params: dict[str, Any]
+    provider: str | None = None
+    provider_options: dict[str, Any] = field(default_factory=dict)
+
+    def learner_config(self):
+        """The ``tlharl.learn.LearnerConfig`` of this algorithm."""
+        from tlharl.learn.config import LearnerConfig
+
+        try:
+            return LearnerConfig(algo=self.algo, **self.params)
+        except ConfigError as exc:
+            raise SpecError(f"algorithm {self.name!r}: {exc}") from None
+
+    def heuristic_key(self) -> str | None:
+        """Canonical text of the heuristic source; equal keys share one suggestion table."""
+        if self.provider is None:
+            return None
+        return _canonical_json({"provider": self.provider, "options": self.provider_options})
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"name": self.name, "algo": self.algo}
+        if self.provider is not None:
+            out["provider"] = self.provider
+            out["provider_options"] = dict(self.provider_options)
+        out["params"] = dict(self.params)
+        return out
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    """A validated experiment (see the module docstring for the TOML form).
+
+    Build one with :func:`load_spec`, :func:`loads_spec`,
+    :meth:`ExperimentSpec.from_dict` or :func:`tlharl.experiments.presets.get_preset`.
+    """
+
+    name: str
+    env: EnvSpec
+    algorithms: tuple[AlgorithmSpec, ...]
+    sessions: int
+    episodes: int
+    seed: int = 0
+    metric: str = "return"
+    better: str = "higher"
+    significance: float = 0.01
+    sided: str = "two"
+    comparisons: tuple[tuple[str, str], ...] = ()
+    claims: tuple[dict[str, Any], ...] = ()
+    quick: Scale | None = None
+    title: str = ""
+    description: str = ""
+
+    # ------------------------------------------------------------ construction
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "spec") -> ExperimentSpec:
+        """Validate a dict (as read from TOML) and build the spec.
+
+        Raises:
+            SpecError: one line naming the source, the key and what is accepted.
+        """
+        w = _Where(source)
+        top = w.table(data, "")
+        w.keys(top, _TOP_KEYS, "top level")
+        for required in ("name", "sessions", "episodes", "env", "algorithms"):
+            if required not in top:
+                raise w.error("", f"missing required key {required!r}")
+
+        name = w.string(top["name"], "name")
+        if not _NAME.match(name):
+            raise w.error(
+                "name",
+                "must match [a-z0-9][a-z0-9._-]* (at most 64 characters; it "
+                f"names the output folder), got {name!r}",
+            )
+        title = w.string(top.get("title", ""), "title")
+        description = w.string(top.get("description", ""), "description")
+        sessions = w.count(top["sessions"], "sessions")
+        episodes = w.count(top["episodes"], "episodes")
+        seed = w.count(top.get("seed", 0), "seed", minimum=0)
+        if seed > _MAX_SEED:
+            raise w.error("seed", f"must be <= 2**63 - 1, got {seed}")
+        metric = w.string(top.get("metric", "return"), "metric", METRICS)
+        better = w.string(top.get("better", "higher"), "better", ("higher", "lower"))
+        significance = top.get("significance", 0.01)
+        if (
+            isinstance(significance, bool)
+            or not isinstance(significance, int | float)
+            or not (0.0 < significance <= 0.5)
+        ):
+            raise w.error(
+                "significance", f"must be a number in (0, 0.5], got {_kind(significance)}"
+            )
+        sided = w.string(top.get("sided", "two"), "sided", ("two", "one"))
+
+        quick = None
+        if "quick" in top:
+            q = w.table(top["quick"], "quick")
+            w.keys(q, ("sessions", "episodes"), "quick")
+            quick = Scale(
+                sessions=w.count(q.get("sessions", sessions), "quick.sessions"),
+                episodes=w.count(q.get("episodes", episodes), "quick.episodes"),
+            )
+
+        env = _env(w, top["env"])
+        algorithms = _algorithms(w, top["algorithms"], top.get("learner", {}))
+        names = [a.name for a in algorithms]
+        comparisons = _comparisons(w, top.get("comparisons", []), names)
+
+        raw_claims = top.get("claims", [])
+        if not isinstance(raw_claims, list):
+            raise w.error("claims", f"must be an array of tables, got {_kind(raw_claims)}")
+        claims = tuple(
+            w.plain(w.table(c, f"claims[{i}]"), f"claims[{i}]") for i, c in enumerate(raw_claims)
+        )
+
+        return cls(
+            name=name,
+            env=env,
+            algorithms=algorithms,
+            sessions=sessions,
+            episodes=episodes,
+            seed=seed,
+            metric=metric,
+            better=better,
+            significance=float(significance),
+            sided=sided,
+            comparisons=comparisons,
+            claims=claims,
+            quick=quick,
+            title=title,
+            description=description,
+        )
+
+    # ------------------------------------------------------------ forms
+
+    def to_dict(self) -> dict[str, Any]:
+        """The canonical dict form: every default merged in, JSON- and TOML-able.
+
+        ``ExperimentSpec.from_dict(spec.to_dict()) == spec``.
+        """
+        out: dict[str, Any] = {"name": self.name}
+        if self.title:
+            out["title"] = self.title
+        if self.description:
+            out["description"] = self.description
+        out.update(
+            sessions=self.sessions,
+            episodes=self.episodes,
+            seed=self.seed,
+            metric=self.metric,
+            better=self.better,
+            significance=self.significance,
+            sided=self.sided,
+            comparisons=[list(c) for c in self.comparisons],
+        )
+        if self.quick is not None:
+            out["quick"] = {"sessions": self.quick.sessions, "episodes": self.quick.episodes}
+        out["env"] = {"id": self.env.id, "options": dict(self.env.options)}
+        out["algorithms"] = [a.to_dict() for a in self.algorithms]
+        out["claims"] = [dict(c) for c in self.claims]
+        return out
+
+    def run_identity(self) -> dict[str, Any]:
+        """The part of the spec that determines the results (not the report's wording).
+
+        Two specs with equal run identities produce identical results tables;
+        stored results may be resumed only under the same run identity.
+        """
+        d = self.to_dict()
+        return {k: d[k] for k in ("env", "algorithms", "seed", "sessions", "episodes")}
+
+    def digest(self) -> str:
+        """SHA-256 (hex) of the canonical JSON of :meth:`run_identity`."""
+        return hashlib.sha256(_canonical_json(self.run_identity()).encode()).hexdigest()
+
+    def to_json(self) -> str:
+        """The canonical dict as indented JSON (key order as in :meth:`to_dict`)."""
+        return json.dumps(self.to_dict(), indent=2, ensure_ascii=False, allow_nan=True) + "\n"
+
+    def to_toml(self) -> str:
+        """The canonical dict as TOML, readable back by :func:`loads_spec`."""
+        from tlharl.experiments.toml_writer import dumps
+
+        return dumps(self.to_dict())
+
+    # ------------------------------------------------------------ queries and variants
+
+    @property
+    def algorithm_names(self) -> tuple[str, ...]:
+        return tuple(a.name for a in self.algorithms)
+
+    def algorithm(self, name: str) -> AlgorithmSpec:
+        """The algorithm called ``name`` (SpecError naming the accepted ones)."""
+        for a in self.algorithms:
+            if a.name == name:
+                return a
+        raise SpecError(
+            f"experiment {self.name!r} has no algorithm {name!r}; "
+            f"accepted: {', '.join(self.algorithm_names)}"
+        )
+
+    def with_scale(
+        self, sessions: int | None = None, episodes: int | None = None
+    ) -> ExperimentSpec:
+        """A copy with other session/episode counts (``None`` keeps the current one)."""
+        w = _Where(f"experiment {self.name!r}")
+        return dataclasses.replace(
+            self,
+            sessions=self.sessions if sessions is None else w.count(sessions, "sessions"),
+            episodes=self.episodes if episodes is None else w.count(episodes, "episodes"),
+        )
+
+    def quick_scale(self) -> ExperimentSpec:
+        """The reduced-scale copy declared by ``[quick]`` (the spec itself when none is)."""
+        if self.quick is None:
+            return self
+        return self.with_scale(self.quick.sessions, self.quick.episodes)
+
+
+# --------------------------------------------------------------------------- sections
+
+
+def _env(w: _Where, raw: Any) -> EnvSpec:
+    from tlharl.envs.registration import ENVIRONMENTS
+
+    env = w.table(raw, "env")
+    w.keys(env, ("id", "options"), "env")
+    if "id" not in env:
+        raise w.error("env", "missing required key 'id'")
+    env_id = w.string(env["id"], "env.id")
+    if env_id not in ENVIRONMENTS:
+        raise w.error(
+            "env.id", f"unknown environment {env_id!r}; accepted: {', '.join(sorted(ENVIRONMENTS))}"
+        )
+    options = w.plain(w.table(env.get("options", {}), "env.options"), "env.options")
+    return EnvSpec(id=env_id, options=options)
+
+
+def _algorithms(w: _Where, raw: Any, raw_defaults: Any) -> tuple[AlgorithmSpec, ...]:
+    fields = _learner_fields()
+    accepted = tuple(fields)
+    defaults = w.table(raw_defaults, "learner")
+    w.keys(defaults, accepted, "learner")
+    defaults = {k: _parameter(w, k, v, fields[k], f"learner.{k}") for k, v in defaults.items()}
+
+    if not isinstance(raw, list) or not raw:
+        raise w.error("algorithms", "must be a non-empty array of tables ([[algorithms]])")
+    out: list[AlgorithmSpec] = []
+    seen: set[str] = set()
+    for i, item in enumerate(raw):
+        where = f"algorithms[{i}]"
+        table = w.table(item, where)
+        w.keys(table, _ALGORITHM_KEYS, where)
+        for required in ("name", "algo"):
+            if required not in table:
+                raise w.error(where, f"missing required key {required!r}")
+        name = w.string(table["name"], f"{where}.name").strip()
+        if not name or len(name) > 64 or any(not ch.isprintable() for ch in name):
+            raise w.error(f"{where}.name", f"must be 1-64 printable characters, got {name!r}")
+        if name in seen:
+            raise w.error(f"{where}.name", f"algorithm {name!r} is defined twice")
+        seen.add(name)
+        where = f"algorithm {name!r}"
+        algo = w.string(table["algo"], f"{where}.algo", ALGOS)
+
+        given = w.table(table.get("params", {}), f"{where}.params")
+        w.keys(given, accepted, f"{where}.params")
+        params: dict[str, Any] = {}
+        for key, default in fields.items():
+            if not _applies(key, algo):
+                if key in given:
+                    raise w.error(f"{where}.params.{key}", f"does not apply to algo {algo!r}")
+                continue
+            value = given.get(key, defaults.get(key, default))
+            if value is None:  # a default of None (max_steps: the env's own) is left out
+                continue
+            params[key] = _parameter(w, key, value, default, f"{where}.params.{key}")
+
+        provider = table.get("provider")
+        provider_options = table.get("provider_options", {})
+        if algo in HEURISTIC_ALGOS:
+            if provider is None:
+                raise w.error(where, f'algo {algo!r} needs a heuristic: set provider = "NAME"')
+            provider = w.string(provider, f"{where}.provider")
+            if not provider:
+                raise w.error(f"{where}.provider", "must not be empty")
+            provider_options = w.plain(
+                w.table(provider_options, f"{where}.provider_options"), f"{where}.provider_options"
+            )
+        else:
+            for key in ("provider", "provider_options"):
+                if key in table:
+                    raise w.error(
+                        f"{where}.{key}",
+                        f"algo {algo!r} uses no heuristic (only haql, haqlambda do)",
+                    )
+            provider, provider_options = None, {}
+
+        spec = AlgorithmSpec(
+            name=name,
+            algo=algo,
+            params=params,
+            provider=provider,
+            provider_options=provider_options,
+        )
+        spec.learner_config()  # ranges are LearnerConfig's; its ConfigError becomes a SpecError
+        out.append(spec)
+    return tuple(out)
+
+
+def _parameter(w: _Where, key: str, value: Any, default: Any, where: str) -> Any:
+    """Type-check one learner parameter against its default's type; floats canonical."""
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise w.error(where, f"must be a boolean, got {_kind(value)}")
+        return value
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise w.error(where, f"must be a number, got {_kind(value)}")
+        if not math.isfinite(value):
+            raise w.error(where, f"must be finite, got {value}")
+        return float(value)
+    if isinstance(default, str):
+        return w.string(value, where)
+    if default is None or isinstance(default, int):  # max_steps: int or None
+        return w.count(value, where)
+    return w.plain(value, where)
+
+
+def _comparisons(w: _Where, raw: Any, names: list[str]) -> tuple[tuple[str, str], ...]:
+    if not isinstance(raw, list):
+        raise w.error("comparisons", f"must be an array of [first, second] pairs, got {_kind(raw)}")
+    out: list[tuple[str, str]] = []
+    for i, pair in enumerate(raw):
+        where = f"comparisons[{i}]"
+        if (
+            not isinstance(pair, list)
+            or len(pair) != 2
+            or not all(isinstance(p, str) for p in pair)
+        ):
+            raise w.error(where, f"must be a pair of algorithm names [first, second], got {pair!r}")
+        for p in pair:
+            if p not in names:
+                raise w.error(
+                    where,
+                    f"names algorithm {p!r}, which is not in the spec; "
+                    f"accepted: {', '.join(names)}",
+                )
+        if pair[0] == pair[1]:
+            raise w.error(where, f"compares {pair[0]!r} with itself")
+        if tuple(pair) in out:
+            raise w.error(where, f"comparison {pair!r} is listed twice")
+        out.append((pair[0], pair[1]))
+    return tuple(out)
+
+
+# --------------------------------------------------------------------------- loading
+
+
+def loads_spec(text: str, source: str = "spec") -> ExperimentSpec:
+    """Parse and validate a spec from TOML text."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{source}: not valid TOML: {exc}") from None
+    return ExperimentSpec.from_dict(data, source=source)
+
+
+def load_spec(path: str | Path) -> ExperimentSpec:
+    """Read and validate a spec TOML file."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise SpecError(f"{path}: cannot read the spec file: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise SpecError(f"{path}: not UTF-8 text") from None
+    return loads_spec(text, source=str(path))

@@ -1,0 +1,383 @@
+"""The results store of one experiment: a folder that a run fills and a rerun resumes.
+
+Layout of ``DIR`` (one experiment)::
+
+    spec.json          the canonical spec (ExperimentSpec.to_dict), read back on resume
+    spec.toml          the same as TOML, runnable with `tlharl reproduce DIR/spec.toml`
+    meta.json          library version, spec digest, one record per run (backend, units, seconds)
+    heuristics/        suggestion tables (<key>.npy, no pickle) + each provider's workdir
+    units/             one Parquet file per finished (algorithm, session) unit
+    results.parquet    all units merged: one row per (algorithm, session, episode)
+
+Every file is written to a temporary name in its own folder and moved into
+place with ``os.replace`` (atomic on POSIX), so a run killed at any instant
+leaves only whole files; stray temporaries are removed when a run starts.
+An exclusive ``flock`` on ``DIR/.lock`` keeps two runs out of one folder
+(the kernel drops it when the process dies, even by SIGKILL).
+
+Results columns (docs/architecture.md, contract 3): ``algorithm`` (string),
+``session`` (int64, 0-based), ``episode`` (int64, **1-based**, as the paper
+counts "the 50th episode") and one column per metric.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import sys
+import tempfile
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager, suppress
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from tlharl.errors import FileFormatError, SpecError
+from tlharl.experiments.spec import ExperimentSpec
+
+try:  # POSIX only; elsewhere runs are simply not locked
+    import fcntl
+except ImportError:  # pragma: no cover
+    fcntl = None  # type: ignore[assignment]
+
+SPEC_FILE = "spec.json"
+SPEC_TOML = "spec.toml"
+META_FILE = "meta.json"
+RESULTS_FILE = "results.parquet"
+UNITS_DIR = "units"
+HEURISTICS_DIR = "heuristics"
+_LOCK = ".lock"
+_TMP_PREFIX = ".tmp-"
+_OWN = {SPEC_FILE, SPEC_TOML, META_FILE, RESULTS_FILE, UNITS_DIR, HEURISTICS_DIR, _LOCK}
+KEY_COLUMNS = ("algorithm", "session", "episode")
+
+
+def _file_mode() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+_MODE = _file_mode()  # mkstemp makes 0600 files; results are ordinary files (umask applies)
+
+
+def library_version() -> str:
+    from tlharl import __version__
+
+    return __version__
+
+
+# --------------------------------------------------------------------------- atomic files
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and ``os.replace``."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=_TMP_PREFIX, dir=path.parent)
+    try:
+        os.fchmod(fd, _MODE)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_write_table(path: Path, table: pa.Table) -> None:
+    """Write a Parquet file atomically."""
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, compression="zstd")
+    atomic_write_bytes(path, sink.getvalue().to_pybytes())
+
+
+def _slug(name: str) -> str:
+    slug = re.sub(r"[^a-z0-9]+", "-", name.lower()).strip("-")
+    return slug[:40] or "algorithm"
+
+
+# --------------------------------------------------------------------------- reading
+
+
+def read_spec(directory: str | Path) -> ExperimentSpec:
+    """The spec stored in an experiment folder."""
+    path = Path(directory) / SPEC_FILE
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise FileFormatError(f"{directory}: no {SPEC_FILE}; not a tlharl results folder") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise FileFormatError(f"{path}: unreadable spec: {exc}") from None
+    return ExperimentSpec.from_dict(data, source=str(path))
+
+
+def read_meta(directory: str | Path) -> dict[str, Any]:
+    """The ``meta.json`` of an experiment folder (empty dict when absent)."""
+    path = Path(directory) / META_FILE
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return {}
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise FileFormatError(f"{path}: unreadable: {exc}") from None
+
+
+def read_results(directory: str | Path):
+    """The merged results of an experiment folder as a pandas DataFrame."""
+    path = Path(directory) / RESULTS_FILE
+    if not path.exists():
+        raise FileFormatError(
+            f"{directory}: no {RESULTS_FILE}; run the experiment first "
+            "(an interrupted run resumes when started again)"
+        )
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowException) as exc:
+        raise FileFormatError(f"{path}: unreadable Parquet: {exc}") from None
+    missing = [c for c in KEY_COLUMNS if c not in table.column_names]
+    if missing:
+        raise FileFormatError(f"{path}: missing column(s) {', '.join(missing)}")
+    return table.to_pandas()
+
+
+# --------------------------------------------------------------------------- the store
+
+
+class ResultStore:
+    """One experiment's folder, opened for a run (use :meth:`open` as a context manager)."""
+
+    def __init__(self, directory: Path, spec: ExperimentSpec) -> None:
+        self.directory = directory
+        self.spec = spec
+        self.units_dir = directory / UNITS_DIR
+        self.heuristics_dir = directory / HEURISTICS_DIR
+        self._digest = spec.digest()
+
+    # ------------------------------------------------------------ opening
+
+    @classmethod
+    @contextmanager
+    def open(cls, directory: str | Path, spec: ExperimentSpec) -> Iterator[ResultStore]:
+        """Open (creating or resuming) the folder for ``spec``, holding its lock.
+
+        Raises:
+            SpecError: the folder holds results of a different spec or library
+                version, holds files that are not tlharl results, or another
+                run holds its lock. Nothing is written in those cases.
+        """
+        directory = Path(directory)
+        if directory.exists() and not directory.is_dir():
+            raise SpecError(f"{directory} exists and is not a folder")
+        if directory.is_dir():
+            cls._check_existing(directory, spec)
+        directory.mkdir(parents=True, exist_ok=True)
+        with cls._locked(directory):
+            if (directory / SPEC_FILE).exists():  # re-check under the lock
+                cls._check_existing(directory, spec)
+            store = cls(directory, spec)
+            store._prepare()
+            yield store
+
+    @staticmethod
+    def _check_existing(directory: Path, spec: ExperimentSpec) -> None:
+        entries = [p.name for p in directory.iterdir() if not p.name.startswith(_TMP_PREFIX)]
+        if SPEC_FILE not in entries:
+            foreign = sorted(set(entries) - {_LOCK})
+            if foreign:
+                raise SpecError(
+                    f"{directory} holds files that are not tlharl results ({', '.join(foreign[:3])}"
+                    f"{', ...' if len(foreign) > 3 else ''}); choose an empty or new --out folder"
+                )
+            return
+        stored = read_spec(directory)
+        if stored.run_identity() != spec.run_identity():
+            diff = _first_difference(stored.run_identity(), spec.run_identity())
+            raise SpecError(
+                f"{directory} holds results of a different spec ({diff}); nothing was changed. "
+                "Use another --out folder, or delete this one to start afresh"
+            )
+        version = read_meta(directory).get("tlharl_version")
+        if version is not None and version != library_version():
+            raise SpecError(
+                f"{directory} holds results of tlharl {version}, this is tlharl "
+                f"{library_version()}; resuming would mix versions. Use another --out folder"
+            )
+
+    @staticmethod
+    @contextmanager
+    def _locked(directory: Path) -> Iterator[None]:
+        if fcntl is None:  # pragma: no cover
+            yield
+            return
+        fh = open(directory / _LOCK, "a+b")
+        try:
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise SpecError(f"{directory} is in use by another tlharl run") from None
+            yield
+        finally:
+            fh.close()
+
+    def _prepare(self) -> None:
+        for folder in (self.directory, self.units_dir, self.heuristics_dir):
+            folder.mkdir(exist_ok=True)
+            for stray in folder.glob(_TMP_PREFIX + "*"):
+                with suppress(OSError):
+                    stray.unlink()
+        # The report-only fields (title, claims, ...) may change between runs; store the latest.
+        atomic_write_text(self.directory / SPEC_FILE, self.spec.to_json())
+        atomic_write_text(self.directory / SPEC_TOML, self.spec.to_toml())
+        meta = read_meta(self.directory)
+        meta.setdefault("tlharl_version", library_version())
+        meta["spec_digest"] = self._digest
+        meta.setdefault("runs", [])
+        self.write_meta(meta)
+
+    # ------------------------------------------------------------ metadata
+
+    def write_meta(self, meta: Mapping[str, Any]) -> None:
+        atomic_write_text(self.directory / META_FILE, json.dumps(meta, indent=2) + "\n")
+
+    def record_run(self, record: Mapping[str, Any]) -> None:
+        """Append one run record (backend, units computed, seconds, ...) to ``meta.json``."""
+        meta = read_meta(self.directory)
+        meta.setdefault("runs", []).append(dict(record))
+        meta["tlharl_version"] = library_version()
+        meta["python"] = sys.version.split()[0]
+        meta["numpy"] = np.__version__
+        meta["pyarrow"] = pa.__version__
+        self.write_meta(meta)
+
+    # ------------------------------------------------------------ heuristics
+
+    def heuristic_paths(self, key: str) -> tuple[Path, Path]:
+        """(table file, provider workdir) of the heuristic source with canonical key ``key``."""
+        import hashlib
+
+        name = hashlib.sha256(key.encode()).hexdigest()[:16]
+        return self.heuristics_dir / f"{name}.npy", self.heuristics_dir / name
+
+    def load_heuristic(self, key: str) -> np.ndarray | None:
+        path, _ = self.heuristic_paths(key)
+        if not path.exists():
+            return None
+        try:
+            table = np.load(path, allow_pickle=False)
+        except (OSError, ValueError):
+            return None  # unreadable: recompute
+        return table
+
+    def save_heuristic(self, key: str, table: np.ndarray, provenance: Mapping[str, Any]) -> None:
+        path, _ = self.heuristic_paths(key)
+        buf = _npy_bytes(np.ascontiguousarray(table, dtype=np.int64))
+        atomic_write_text(path.with_suffix(".json"), json.dumps(dict(provenance), indent=2) + "\n")
+        atomic_write_bytes(path, buf)
+
+    # ------------------------------------------------------------ units
+
+    def unit_path(self, algorithm_index: int, session: int) -> Path:
+        name = self.spec.algorithms[algorithm_index].name
+        return self.units_dir / f"{algorithm_index:02d}-{_slug(name)}-s{session:05d}.parquet"
+
+    def unit_done(self, algorithm_index: int, session: int) -> bool:
+        """Whether the unit's file exists, is readable and belongs to this spec."""
+        path = self.unit_path(algorithm_index, session)
+        if not path.exists():
+            return False
+        try:
+            meta = pq.read_metadata(path)
+        except (OSError, pa.ArrowException):
+            return False
+        kv = meta.metadata or {}
+        return (
+            meta.num_rows == self.spec.episodes
+            and kv.get(b"tlharl.spec_digest") == self._digest.encode()
+            and kv.get(b"tlharl.unit") == f"{algorithm_index}/{session}".encode()
+        )
+
+    def write_unit(
+        self, algorithm_index: int, session: int, seed: int, metrics: Mapping[str, np.ndarray]
+    ) -> None:
+        """Write one finished unit atomically."""
+        episodes = self.spec.episodes
+        name = self.spec.algorithms[algorithm_index].name
+        columns: dict[str, pa.Array] = {
+            "algorithm": pa.array([name] * episodes, type=pa.string()),
+            "session": pa.array(np.full(episodes, session, dtype=np.int64)),
+            "episode": pa.array(np.arange(1, episodes + 1, dtype=np.int64)),
+        }
+        for metric, values in metrics.items():
+            values = np.asarray(values)
+            if values.shape != (episodes,):
+                raise ValueError(
+                    f"metric {metric!r} has shape {values.shape}, expected ({episodes},)"
+                )
+            columns[metric] = pa.array(values)
+        table = pa.table(columns).replace_schema_metadata(
+            {
+                "tlharl.spec_digest": self._digest,
+                "tlharl.unit": f"{algorithm_index}/{session}",
+                "tlharl.seed": str(seed),
+                "tlharl.version": library_version(),
+            }
+        )
+        atomic_write_table(self.unit_path(algorithm_index, session), table)
+
+    def merge(self) -> Path:
+        """Merge every unit into ``results.parquet`` (algorithms in spec order, then sessions)."""
+        tables = []
+        for a in range(len(self.spec.algorithms)):
+            for s in range(self.spec.sessions):
+                t = pq.read_table(self.unit_path(a, s))
+                tables.append(t.replace_schema_metadata(None))
+        merged = pa.concat_tables(tables).replace_schema_metadata(
+            {
+                "tlharl.spec_digest": self._digest,
+                "tlharl.version": library_version(),
+                "tlharl.episode_base": "1",
+            }
+        )
+        path = self.directory / RESULTS_FILE
+        atomic_write_table(path, merged)
+        return path
+
+
+def _npy_bytes(array: np.ndarray) -> bytes:
+    import io
+
+    buf = io.BytesIO()
+    np.save(buf, array, allow_pickle=False)
+    return buf.getvalue()
+
+
+def _first_difference(a: Any, b: Any, path: str = "") -> str:
+    """A short description of the first place two canonical dicts differ."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in list(a) + [k for k in b if k not in a]:
+            if k not in a or k not in b:
+                return f"{path}{k}: only in the {'stored' if k in a else 'new'} spec"
+            if a[k] != b[k]:
+                return _first_difference(a[k], b[k], f"{path}{k}.")
+        return path.rstrip(".") or "?"
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            if x != y:
+                return _first_difference(x, y, f"{path.rstrip('.')}[{i}].")
+    return f"{path.rstrip('.')}: stored {_short(a)}, new {_short(b)}"
+
+
+def _short(value: Any) -> str:
+    text = json.dumps(value, ensure_ascii=False)
+    return text if len(text) <= 60 else text[:57] + "..."
