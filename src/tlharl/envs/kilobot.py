@@ -128,7 +128,9 @@ _START_TRIES = 100_000
 
 # state layout
 _X, _Y, _TH, _FV, _FW, _T, _DB, _DO = range(8)
-STATE_SIZE = 8
+#: Names of the kernel's ``state`` entries, in order (lengths in m, angles in rad).
+STATE_FIELDS = ("x", "y", "theta", "f_v", "f_w", "elapsed_s", "sensed_ball", "sensed_opponent")
+STATE_SIZE = len(STATE_FIELDS)
 #: Value of a sensed distance in ``state`` when no message arrived.
 UNKNOWN = -1.0
 
@@ -555,6 +557,12 @@ def bin_edges_of(kernel: KernelSpec) -> np.ndarray:
     """The distance bin edges (m) stored in a Kilobot kernel's params."""
     nb = int(kernel.params[_NB])
     return kernel.params[_EDGES : _EDGES + nb + 1].copy()
+
+
+def beacons_of(kernel: KernelSpec) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Centres (m) of the ball and of the opponent of a Kilobot kernel."""
+    p = kernel.params
+    return (float(p[_BX]), float(p[_BY])), (float(p[_OX]), float(p[_OY]))
 
 
 class KilobotArenaEnv(KernelEnv):
