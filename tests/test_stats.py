@@ -29,9 +29,10 @@ def _curves(min_sessions: int = 2):
     )
 
 
+@pytest.mark.filterwarnings("ignore:Precision loss")
 @settings(max_examples=60, deadline=None)
-@given(a=_curves(), b=_curves(), data=st.data())
-def test_welch_matches_scipy(a, b, data):
+@given(a=_curves(), b=_curves())
+def test_welch_matches_scipy(a, b):
     episodes = min(a.shape[1], b.shape[1])
     a, b = a[:, :episodes], b[:, :episodes]
     w = stats.welch(a, b)

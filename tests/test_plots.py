@@ -1,0 +1,101 @@
+"""Tests of tlharl.plots: files written, the drawn data equal the statistics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tlharl import plots, stats
+from tlharl.errors import ConfigError
+
+
+def _curves(n_algos: int = 3, sessions: int = 8, episodes: int = 30, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    return {
+        f"A{i}": rng.normal(i, 1.0, size=(sessions, episodes)) for i in range(n_algos)
+    }
+
+
+@pytest.mark.parametrize("n_algos", [1, 3, 5])
+def test_learning_curves_one_line_per_algorithm(n_algos):
+    curves = _curves(n_algos)
+    fig = plots.learning_curve_figure(curves, metric="goals", episode_steps=3000)
+    ax = fig.axes[0]
+    assert len(ax.get_lines()) == n_algos
+    assert ax.get_ylabel() == "goals per episode (3,000 steps)"
+    assert ax.get_xlabel() == "episode"
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == [
+        f"{k} (n = 8)" for k in curves
+    ]
+    # one shaded band per algorithm
+    assert len(ax.collections) == n_algos
+    for line, x in zip(ax.get_lines(), curves.values(), strict=True):
+        np.testing.assert_allclose(line.get_ydata(), x.mean(axis=0))
+        np.testing.assert_array_equal(line.get_xdata(), np.arange(1, 31))
+
+
+def test_learning_curves_moving_average_and_steps_label():
+    curves = _curves(2)
+    fig = plots.learning_curve_figure(curves, metric="steps", window=5, confidence=None)
+    ax = fig.axes[0]
+    assert ax.get_ylabel() == "steps to reach the goal"
+    assert len(ax.collections) == 0  # no band asked for
+    for line, x in zip(ax.get_lines(), curves.values(), strict=True):
+        np.testing.assert_allclose(line.get_ydata(), stats.moving_average(x, 5).mean(axis=0))
+    assert "moving average over 5" in ax.get_title()
+
+
+@pytest.mark.parametrize("direction", ["higher", "lower"])
+def test_t_curve_data_and_threshold(direction):
+    c = _curves(2, sessions=10, episodes=25)
+    a, b = c["A1"], c["A0"]
+    fig = plots.t_curve_figure(a, b, name_a="A1", name_b="A0", direction=direction, alpha=0.01)
+    ax = fig.axes[0]
+    lines = ax.get_lines()
+    assert len(lines) == 2  # T and the dotted threshold
+    w = stats.welch(a, b) if direction == "higher" else stats.welch(b, a)
+    np.testing.assert_allclose(lines[0].get_ydata(), w.t)
+    np.testing.assert_allclose(lines[1].get_ydata(), stats.critical_value(w.df, 0.01, "two"))
+    assert lines[1].get_linestyle() == ":"
+    assert "1 % significance (two-sided)" in lines[1].get_label()
+    assert ax.get_ylabel() == "Welch's T (Eq. 8)"
+
+
+def test_t_curve_one_sided_threshold_lower():
+    c = _curves(2, sessions=10, episodes=5)
+    two = plots.t_curve_figure(c["A1"], c["A0"], name_a="x", name_b="y").axes[0].get_lines()[1]
+    one = plots.t_curve_figure(c["A1"], c["A0"], name_a="x", name_b="y", sided="one")
+    assert np.all(one.axes[0].get_lines()[1].get_ydata() < two.get_ydata())
+
+
+def test_files_written_nonempty_atomic_and_deterministic(tmp_path):
+    curves = _curves(3)
+    paths = plots.plot_learning_curves(curves, tmp_path / "sub" / "lc", metric="goals")
+    assert [p.name for p in paths] == ["lc.png", "lc.svg"]
+    png, svg = (p.read_bytes() for p in paths)
+    assert png.startswith(b"\x89PNG\r\n\x1a\n") and len(png) > 10_000
+    assert b"<svg" in svg and len(svg) > 10_000
+    t_paths = plots.plot_t_curve(curves["A2"], curves["A0"], tmp_path / "t", name_a="A2",
+                                 name_b="A0", formats=["svg"])
+    assert [p.name for p in t_paths] == ["t.svg"]
+    again = plots.plot_learning_curves(curves, tmp_path / "again", metric="goals",
+                                       formats=("svg",))
+    assert again[0].read_bytes() == svg  # same data, same bytes
+    leftovers = [p for p in tmp_path.rglob("*") if p.name.endswith(".tmp")]
+    assert leftovers == []
+
+
+def test_bad_input():
+    with pytest.raises(ConfigError, match="formats"):
+        plots.save_figure(plots.learning_curve_figure(_curves(1), metric="goals"), "/tmp/x",
+                          formats=("jpg",))
+    with pytest.raises(ConfigError, match="curves"):
+        plots.learning_curve_figure({}, metric="goals")
+    with pytest.raises(ConfigError, match="direction"):
+        plots.t_curve_figure(np.ones((2, 3)), np.ones((2, 3)), name_a="a", name_b="b",
+                             direction="up")
+
+
+def test_slug():
+    assert plots.slug("TLHAQ(λ) λ=0.9") == "tlhaq-l-l-0-9"
+    assert plots.slug("***") == "figure"
