@@ -43,10 +43,14 @@ __all__ = [
     "ReportFiles",
     "claims_table",
     "evaluate_claim",
+    "experiment_dirs",
     "experiment_from_spec",
+    "load_experiment_dir",
+    "plot_dir",
     "plot_experiment",
     "render_html",
     "render_markdown",
+    "report_dir",
     "write_report",
 ]
 
@@ -773,3 +777,114 @@ def _existing_figures(
         if paths:
             out[key] = paths
     return out
+
+
+# ---------------------------------------------------------------- stored results
+# The logic of `tlharl plot DIR` and `tlharl report DIR`: DIR is one experiment
+# folder of tlharl.experiments.store (it holds spec.json) or a folder whose
+# sub-folders are such experiment folders (the layout of `tlharl reproduce --out DIR`).
+
+
+def experiment_dirs(directory: str | Path) -> list[Path]:
+    """The experiment folders in ``directory``: itself, or its sub-folders holding results.
+
+    Raises:
+        FileFormatError: ``directory`` is no folder or holds no experiment folder.
+    """
+    from tlharl.errors import FileFormatError
+    from tlharl.experiments.store import SPEC_FILE
+
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise FileFormatError(f"{directory}: no such folder")
+    if (directory / SPEC_FILE).is_file():
+        return [directory]
+    subs = sorted(p for p in directory.iterdir() if p.is_dir() and (p / SPEC_FILE).is_file())
+    if not subs:
+        raise FileFormatError(
+            f"{directory}: no tlharl results here ({SPEC_FILE} neither in it nor in a sub-folder)"
+        )
+    return subs
+
+
+def _stored_seeds(directory: Path, spec: Any) -> dict[str, list[int]] | None:
+    """Seeds recorded in the unit files' metadata, per algorithm (None if unreadable)."""
+    import pyarrow.parquet as pq
+
+    from tlharl.experiments.store import UNITS_DIR
+
+    names = [a.name for a in spec.algorithms]
+    found: dict[str, dict[int, int]] = {}
+    for path in sorted((directory / UNITS_DIR).glob("*.parquet")):
+        try:
+            kv = pq.read_metadata(path).metadata or {}
+            a, s = (int(v) for v in kv[b"tlharl.unit"].decode().split("/"))
+            seed = int(kv[b"tlharl.seed"].decode())
+        except Exception:  # a damaged unit file only loses its seed in the report
+            continue
+        if 0 <= a < len(names):
+            found.setdefault(names[a], {})[s] = seed
+    if not found:
+        return None
+    per_algo = {k: [v[s] for s in sorted(v)] for k, v in found.items()}
+    distinct = {tuple(v) for v in per_algo.values()}
+    if len(distinct) == 1 and len(per_algo) == len(names):
+        return {"every algorithm (sessions 0, 1, …)": list(next(iter(distinct)))}
+    return {f"{k} (sessions 0, 1, …)": v for k, v in per_algo.items()}
+
+
+def _stored_runtime(meta: Mapping[str, Any]) -> float | None:
+    total = 0.0
+    seen = False
+    for run in meta.get("runs", []) or []:
+        if not isinstance(run, Mapping):
+            continue
+        for key in ("seconds", "runtime_s", "wall_s", "elapsed_s"):
+            v = run.get(key)
+            if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v):
+                total += float(v)
+                seen = True
+                break
+    return total if seen else None
+
+
+def load_experiment_dir(directory: str | Path, *, window: int | None = None) -> ExperimentReport:
+    """An :class:`ExperimentReport` from one stored experiment folder."""
+    from tlharl.experiments.store import read_meta, read_results, read_spec
+
+    directory = Path(directory)
+    spec = read_spec(directory)
+    results = read_results(directory)
+    meta = read_meta(directory)
+    exp = experiment_from_spec(spec, results, runtime_s=_stored_runtime(meta), window=window)
+    seeds = _stored_seeds(directory, spec)
+    return replace(exp, seeds=seeds) if seeds else exp
+
+
+def plot_dir(
+    directory: str | Path,
+    *,
+    window: int | None = None,
+    formats: Sequence[str] = plots.FORMATS,
+    figures_dir: str = "figures",
+) -> list[Path]:
+    """Redraw the figures of every experiment in ``directory`` into ``directory/figures``."""
+    directory = Path(directory)
+    out: list[Path] = []
+    for d in experiment_dirs(directory):
+        figs = plot_experiment(load_experiment_dir(d, window=window), directory / figures_dir,
+                               formats)
+        out.extend(p for ps in figs.values() for p in ps)
+    return out
+
+
+def report_dir(
+    directory: str | Path,
+    *,
+    window: int | None = None,
+    formats: Sequence[str] = plots.FORMATS,
+) -> ReportFiles:
+    """Write ``report.md``/``report.html`` (and figures) for the results in ``directory``."""
+    directory = Path(directory)
+    exps = [load_experiment_dir(d, window=window) for d in experiment_dirs(directory)]
+    return write_report(directory, exps, formats=formats)
