@@ -158,6 +158,7 @@ def test_episode_finders():
     assert stats.better_from(m) == 4
     assert stats.better_up_to(m) == 6
     assert stats.better_throughout_first(m) == 0
+    assert stats.significant_episodes(m).tolist() == [2, 3, 5, 6, 7]
     m2 = np.array([True, True, True, False, False, True, False])
     assert stats.better_from(m2) is None
     assert stats.better_up_to(m2) == 5

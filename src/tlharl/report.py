@@ -585,15 +585,16 @@ def _document(
                          "the paper states; “weaker”: observed less strongly; episodes are "
                          "numbered from 1."))
         header, rows = claims_table(all_claims)
-        doc.append(("table", ["experiment", *header],
-                    [[r.claim.experiment or "", *row] for r, row in zip(all_claims, rows,
-                                                                         strict=True)]))
+        # the overview leaves out the details column; each experiment's section has it
+        doc.append(("table", ["experiment", *header[:-1]],
+                    [[r.claim.experiment or "", *row[:-1]]
+                     for r, row in zip(all_claims, rows, strict=True)]))
     for exp in exps:
         doc.append(("h", 2, f"{exp.title or exp.name} ({exp.name})" if exp.title else exp.name))
         if exp.description:
             doc.append(("p", exp.description))
         label = plots.metric_label(exp.metric, exp.episode_steps)
-        doc.append(("p", f"Metric: {exp.metric} ({label}), "
+        doc.append(("p", f"Metric: {exp.metric} — {label}; "
                          f"{exp.direction} is better. Runtime: {_fmt_time(exp.runtime_s)}. "
                          f"Significance level {exp.alpha:g}, "
                          f"{'two' if exp.sided == 'two' else 'one'}-sided"

@@ -62,6 +62,7 @@ __all__ = [
     "mean_band",
     "moving_average",
     "significant",
+    "significant_episodes",
     "t_band",
     "to_arrays",
     "welch",
@@ -411,6 +412,11 @@ def significant(
 
 
 # ---------------------------------------------------------------- episodes
+
+
+def significant_episodes(mask: np.ndarray) -> np.ndarray:
+    """The episode numbers (1-based, as the paper counts) where ``mask`` is True."""
+    return np.flatnonzero(_check_mask(mask)) + 1
 
 
 def _check_mask(mask: np.ndarray) -> np.ndarray:
