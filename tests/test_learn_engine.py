@@ -133,3 +133,17 @@ def test_metrics_are_consistent_with_the_environment():
     assert np.all(m["terminated"][m["goals"] == 1])
     assert np.all((m["steps"] >= 1) & (m["steps"] <= kernel.max_steps))
     assert np.all(m["terminated"] | (m["steps"] == kernel.max_steps))
+
+
+def test_blocks_of_episodes_give_the_same_session():
+    kernel = make_kernel("8x8", is_slippery=True)
+    config = LearnerConfig(algo="haqlambda", lam=0.7, epsilon=0.2)
+    suggested = np.full(64, 2, dtype=np.int64)
+    whole = run_session(kernel, config, seed=3, episodes=97, suggested=suggested)
+    seen = []
+    blocks = run_session(kernel, config, seed=3, episodes=97, suggested=suggested,
+                         progress=seen.append, block=10)
+    assert sum(seen) == 97 and len(seen) == 10
+    np.testing.assert_array_equal(whole.q, blocks.q)
+    for name in whole.metrics:
+        np.testing.assert_array_equal(whole.metrics[name], blocks.metrics[name])

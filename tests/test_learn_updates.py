@@ -12,19 +12,19 @@ from tlharl.learn import LearnerConfig
 from tlharl.learn.kernels import (
     heuristic_greedy_action,
     heuristic_value,
-    learn_step,
     q_update,
     select_action,
     td_error,
+    update_function,
 )
 from tlharl.learn.traces import TraceSet
 from tlharl.rng import new_rng
 
 
 def _step(q, traces, config, s, a, r, s2, bootstrap=True, greedy=True):
-    return learn_step(
+    return update_function(config.uses_traces)(
         q, s, a, greedy, r, s2, bootstrap, config.hyper_vector(), config.option_vector(),
-        config.uses_traces, traces.keys, traces.values, traces.pos, traces.count,
+        traces.keys, traces.values, traces.pos, traces.count,
     )
 
 

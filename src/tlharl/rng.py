@@ -110,16 +110,17 @@ def next_u64(state):
 @njit(cache=True)
 def uniform(state):
     """A float64 uniform on [0, 1), from the top 53 bits of one draw."""
-    return float(next_u64(state) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    # through int64: the 53-bit value converts exactly, and signed conversion is one instruction
+    return np.float64(np.int64(next_u64(state) >> np.uint64(11))) * (1.0 / 9007199254740992.0)
 
 
 @njit(cache=True)
 def randint(state, n):
-    """An integer uniform on {0, ..., n-1} (n >= 1), by Lemire's multiply-shift.
+    """An integer uniform on {0, ..., n-1} (n >= 1): floor(n · uniform).
 
     The bias is below n / 2**53, far under anything a tabular experiment can see.
     """
-    return int((next_u64(state) >> np.uint64(11)) * np.float64(n) * (1.0 / 9007199254740992.0))
+    return int(uniform(state) * n)
 
 
 @njit(cache=True)

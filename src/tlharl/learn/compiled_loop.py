@@ -16,17 +16,20 @@ from __future__ import annotations
 from numba import njit
 
 from tlharl.envs.base import FLAG_EVENT, FLAG_GOAL, FLAG_RESTART, FLAG_TERMINATED, FLAG_TRUNCATED
-from tlharl.learn.kernels import clear_traces, learn_step, select_action
+from tlharl.learn.kernels import clear_traces, select_action
 
 
 @njit
 def run_episodes(
-    reset, step, params, state, q, suggested, episodes, max_steps, hp, opts, uses_traces,
+    reset, step, update, params, state, q, suggested, episodes, max_steps, hp, opts,
     learner_rng, env_rng, trace_keys, trace_vals, trace_pos, trace_count,
     out_steps, out_return, out_goals, out_events, out_terminated, out_delta,
 ):
     """Run ``episodes`` episodes in place on ``q``, writing one metric row per episode.
 
+    ``update`` is the learner's compiled update (``q_learning_step`` or
+    ``q_lambda_step`` of :mod:`tlharl.learn.kernels`), so Numba specialises
+    the loop for each learner as it does for each environment.
     ``suggested[s]`` is the heuristic's action in state ``s`` (−1: none).
     An episode ends when the environment terminates or truncates it, or
     after ``max_steps`` actions. Transitions flagged terminal or restart are
@@ -52,8 +55,8 @@ def run_episodes(
                 events += 1
             absorbing = (flags & FLAG_TERMINATED) != 0
             bootstrap = not absorbing and (flags & FLAG_RESTART) == 0
-            change = learn_step(
-                q, s, a, greedy, reward, s_next, bootstrap, hp, opts, uses_traces,
+            change = update(
+                q, s, a, greedy, reward, s_next, bootstrap, hp, opts,
                 trace_keys, trace_vals, trace_pos, trace_count,
             )
             if change > largest:

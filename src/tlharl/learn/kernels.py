@@ -38,7 +38,7 @@ from tlharl.learn.config import (
 from tlharl.rng import randint, uniform
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def greedy_action(q, s, rng):
     """argmax_a Q̂(s, a), ties broken uniformly at random.
 
@@ -109,7 +109,7 @@ def heuristic_greedy_action(q, s, suggested_action, hp, opts, rng):
     return n_actions - 1  # unreachable
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def is_greedy(q, s, a):
     """True when Q̂(s, a) equals max_b Q̂(s, b) (the Watkins criterion)."""
     best = q[s, 0]
@@ -119,7 +119,7 @@ def is_greedy(q, s, a):
     return q[s, a] == best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def select_action(q, s, suggested_action, hp, opts, rng):
     """Choose an action in state ``s``; returns ``(action, greedy)``.
 
@@ -140,7 +140,7 @@ def select_action(q, s, suggested_action, hp, opts, rng):
     return a, is_greedy(q, s, a)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def td_error(q, s, a, reward, s_next, bootstrap, hp):
     """δ = r + γ max_a' Q̂(s', a') − Q̂(s, a), without the max term when not bootstrapping."""
     target = reward
@@ -153,7 +153,7 @@ def td_error(q, s, a, reward, s_next, bootstrap, hp):
     return target - q[s, a]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def q_update(q, s, a, reward, s_next, bootstrap, hp):
     """Eq. 2 in place; returns |ΔQ̂(s, a)|."""
     change = hp[HP_ALPHA] * td_error(q, s, a, reward, s_next, bootstrap, hp)
@@ -169,7 +169,7 @@ def clear_traces(trace_keys, trace_pos, trace_count):
     trace_count[0] = 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def trace_update(q, s, a, delta, hp, opts, trace_keys, trace_vals, trace_pos, trace_count):
     """Eq. 3 on the sparse trace set, then Eq. 4 for every traced pair.
 
@@ -238,18 +238,34 @@ def trace_update(q, s, a, delta, hp, opts, trace_keys, trace_vals, trace_pos, tr
 
 
 @njit(cache=True)
-def learn_step(
-    q, s, a, greedy, reward, s_next, bootstrap, hp, opts, uses_traces,
+def q_learning_step(
+    q, s, a, greedy, reward, s_next, bootstrap, hp, opts,
     trace_keys, trace_vals, trace_pos, trace_count,
 ):
-    """One learning update after the transition (s, a, r, s'): Eq. 2, or Eq. 3–4.
+    """The update of Q-learning and HAQL after (s, a, r, s'): Eq. 2 (traces unused).
 
-    For the λ learners, Watkins' cut (``cut="watkins"``) clears the traces
-    first when ``a`` was not greedy. Returns the largest |ΔQ̂|.
+    Has the same signature as :func:`q_lambda_step`, so a loop takes either
+    one as its update. Returns |ΔQ̂|.
     """
-    if not uses_traces:
-        return q_update(q, s, a, reward, s_next, bootstrap, hp)
+    return q_update(q, s, a, reward, s_next, bootstrap, hp)
+
+
+@njit(cache=True)
+def q_lambda_step(
+    q, s, a, greedy, reward, s_next, bootstrap, hp, opts,
+    trace_keys, trace_vals, trace_pos, trace_count,
+):
+    """The update of Q(λ) and HAQ(λ) after (s, a, r, s'): Eq. 3 then Eq. 4.
+
+    Watkins' cut (``cut="watkins"``) first clears the traces when ``a`` was
+    not greedy. Returns the largest |ΔQ̂|.
+    """
     if opts[OPT_WATKINS] == 1 and not greedy:
         clear_traces(trace_keys, trace_pos, trace_count)
     delta = td_error(q, s, a, reward, s_next, bootstrap, hp)
     return trace_update(q, s, a, delta, hp, opts, trace_keys, trace_vals, trace_pos, trace_count)
+
+
+def update_function(uses_traces: bool):
+    """The compiled update of a learner: :func:`q_lambda_step` or :func:`q_learning_step`."""
+    return q_lambda_step if uses_traces else q_learning_step

@@ -23,7 +23,7 @@ import numpy as np
 
 from tlharl.errors import EnvironmentSpecError
 from tlharl.learn.config import LearnerConfig
-from tlharl.learn.kernels import clear_traces, learn_step, select_action
+from tlharl.learn.kernels import clear_traces, select_action, update_function
 from tlharl.learn.metrics import empty_metrics
 from tlharl.learn.session import SessionResult, initial_q, learner_rng, validate_suggested
 from tlharl.learn.traces import TraceSet
@@ -73,7 +73,7 @@ def run_session_gym(
     q = initial_q(config, n_states, n_actions) if q is None else q
     table = validate_suggested(suggested, n_states, n_actions)
     hp, opts = config.hyper_vector(), config.option_vector()
-    uses_traces = config.uses_traces
+    update = update_function(config.uses_traces)
     limit = config.max_steps
     if limit is None:
         spec = getattr(env, "spec", None)
@@ -98,9 +98,9 @@ def run_session_gym(
             if info.get("event", False):
                 events += 1
             restart = bool(info.get("restart", False))
-            change = learn_step(
+            change = update(
                 q, s, a, greedy, reward, s_next, not term and not restart, hp, opts,
-                uses_traces, traces.keys, traces.values, traces.pos, traces.count,
+                traces.keys, traces.values, traces.pos, traces.count,
             )
             largest = max(largest, change)
             if restart:

@@ -17,6 +17,7 @@ import numpy as np
 from tlharl.envs.base import KernelSpec
 from tlharl.errors import ConfigError
 from tlharl.learn.config import LearnerConfig
+from tlharl.learn.kernels import update_function
 from tlharl.learn.metrics import METRICS, empty_metrics
 from tlharl.learn.traces import TraceSet
 from tlharl.rng import new_rng, session_seed
@@ -76,6 +77,59 @@ def _check_episodes(episodes: int) -> int:
     return int(episodes)
 
 
+class Session:
+    """One training session in the compiled loop, advanced a block of episodes at a time.
+
+    Holds the Q̂ table, both generators, the trace set and the kernel's state,
+    so ``run(a)`` then ``run(b)`` gives exactly what ``run(a + b)`` gives.
+    """
+
+    def __init__(
+        self,
+        kernel: KernelSpec,
+        config: LearnerConfig,
+        seed: int,
+        suggested: np.ndarray | None = None,
+        q: np.ndarray | None = None,
+    ) -> None:
+        if q is None:
+            q = initial_q(config, kernel.n_states, kernel.n_actions)
+        elif q.shape != (kernel.n_states, kernel.n_actions) or q.dtype != np.float64:
+            raise ConfigError(
+                f"q must be float64 of shape ({kernel.n_states}, {kernel.n_actions}), "
+                f"got {q.dtype} {q.shape}"
+            )
+        self.kernel = kernel
+        self.config = config
+        self.seed = seed
+        self.q = q
+        self.suggested = validate_suggested(suggested, kernel.n_states, kernel.n_actions)
+        self._traces = TraceSet.empty(kernel.n_states, kernel.n_actions)
+        self._state = np.zeros(kernel.state_size)
+        self._learner_rng = learner_rng(seed)
+        self._env_rng = environment_rng(seed)
+        self._hp = config.hyper_vector()
+        self._opts = config.option_vector()
+        self._max_steps = config.max_steps if config.max_steps is not None else kernel.max_steps
+
+    def run(self, episodes: int) -> dict[str, np.ndarray]:
+        """Run ``episodes`` more episodes; returns their metrics."""
+        from tlharl.learn.compiled_loop import run_episodes
+
+        episodes = _check_episodes(episodes)
+        metrics = empty_metrics(episodes)
+        traces = self._traces
+        run_episodes(
+            self.kernel.reset, self.kernel.step, update_function(self.config.uses_traces),
+            self.kernel.params, self._state, self.q, self.suggested, episodes,
+            self._max_steps, self._hp, self._opts, self._learner_rng, self._env_rng,
+            traces.keys, traces.values, traces.pos, traces.count,
+            metrics["steps"], metrics["return"], metrics["goals"], metrics["events"],
+            metrics["terminated"], metrics["max_delta_q"],
+        )
+        return metrics
+
+
 def run_session(
     kernel: KernelSpec,
     config: LearnerConfig,
@@ -83,36 +137,32 @@ def run_session(
     episodes: int,
     suggested: np.ndarray | None = None,
     q: np.ndarray | None = None,
+    progress: Callable[[int], None] | None = None,
+    block: int | None = None,
 ) -> SessionResult:
-    """Run one session in the compiled loop.
+    """Run one session of ``episodes`` episodes in the compiled loop.
 
     ``suggested`` is the heuristic's suggestion table (−1: no suggestion);
     it is ignored by the learners without a heuristic. ``q`` continues from
-    a given table (it is updated in place); by default a fresh one.
+    a given table (it is updated in place); by default a fresh one. With
+    ``progress``, the episodes run in blocks of ``block`` (default: about a
+    fiftieth of the session) and ``progress(n)`` is called after each block;
+    the result does not depend on the blocks.
     """
-    from tlharl.learn.compiled_loop import run_episodes
-
     episodes = _check_episodes(episodes)
-    if q is None:
-        q = initial_q(config, kernel.n_states, kernel.n_actions)
-    elif q.shape != (kernel.n_states, kernel.n_actions) or q.dtype != np.float64:
-        raise ConfigError(
-            f"q must be float64 of shape ({kernel.n_states}, {kernel.n_actions}), "
-            f"got {q.dtype} {q.shape}"
-        )
-    table = validate_suggested(suggested, kernel.n_states, kernel.n_actions)
-    traces = TraceSet.empty(kernel.n_states, kernel.n_actions)
-    metrics = empty_metrics(episodes)
-    max_steps = config.max_steps if config.max_steps is not None else kernel.max_steps
-    run_episodes(
-        kernel.reset, kernel.step, kernel.params, np.zeros(kernel.state_size), q, table,
-        episodes, max_steps, config.hyper_vector(), config.option_vector(), config.uses_traces,
-        learner_rng(seed), environment_rng(seed),
-        traces.keys, traces.values, traces.pos, traces.count,
-        metrics["steps"], metrics["return"], metrics["goals"], metrics["events"],
-        metrics["terminated"], metrics["max_delta_q"],
-    )
-    return SessionResult(metrics=metrics, q=q, seed=seed)
+    session = Session(kernel, config, seed, suggested, q)
+    if progress is None:
+        return SessionResult(metrics=session.run(episodes), q=session.q, seed=seed)
+    block = max(1, block or episodes // 50)
+    parts = []
+    done = 0
+    while done < episodes:
+        n = min(block, episodes - done)
+        parts.append(session.run(n))
+        done += n
+        progress(n)
+    metrics = {name: np.concatenate([p[name] for p in parts]) for name in METRICS}
+    return SessionResult(metrics=metrics, q=session.q, seed=seed)
 
 
 def run_sessions(
