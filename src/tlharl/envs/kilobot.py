@@ -74,7 +74,8 @@ beacons are in range. The step that reaches it returns ``goal_reward`` with
 ``FLAG_GOAL | FLAG_RESTART`` and the observation of a new uniformly random
 pose (uniform position in the free space outside the goal region, uniform
 heading): the engine does not bootstrap across the respawn and the episode
-goes on. Other steps return ``step_reward``. An episode is ``max_steps`` =
+goes on. Other steps return ``step_reward`` (defaults: +10 at the goal, 0
+otherwise; both parameters). An episode is ``max_steps`` =
 3,000 steps; its metric is the number of goals.
 """
 
