@@ -212,6 +212,7 @@ def test_report_from_a_stored_experiment_folder(tmp_path):
                     "events": np.zeros(12), "terminated": np.zeros(12),
                     "max_delta_q": np.zeros(12)})
         store.merge()
+        store.record_run({"backend": "serial", "seconds": 4.5})
     assert report.experiment_dirs(tmp_path / "out") == [folder]
     paths = report.plot_dir(tmp_path / "out")
     assert {p.name for p in paths} >= {"demo_curves.png", "demo_t_q-l-vs-ql.svg"}
@@ -220,6 +221,8 @@ def test_report_from_a_stored_experiment_folder(tmp_path):
     assert files.claims[0].measured_episode == 8
     assert "from episode 8 on, p < 0.01" in md
     assert "1000, 1001, 1002, 1003" in md  # the seeds stored in the unit files
+    assert "goals per episode (100 steps)" in md  # the learners' episode limit
+    assert "Runtime: 4.5 s" in md  # from meta.json's run records
     from tlharl.errors import FileFormatError
     with pytest.raises(FileFormatError, match="no tlharl results"):
         report.experiment_dirs(tmp_path)

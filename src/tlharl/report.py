@@ -358,7 +358,8 @@ def experiment_from_spec(
     ``spec`` is read by attribute (``name``, ``title``, ``description``,
     ``metric``, ``better``, ``significance``, ``sided``, ``comparisons``,
     ``claims`` as dicts for :class:`Claim`, ``seed``, ``to_dict()``, and
-    optionally ``env.options["episode_steps"]`` / ``max_steps``), as
+    optionally ``env.options["max_steps"]`` or every algorithm's
+    ``params["max_steps"]`` for the episode length), as
     :class:`tlharl.experiments.spec.ExperimentSpec` provides.
     """
     claims = []
@@ -377,6 +378,11 @@ def experiment_from_spec(
         if isinstance(options.get(key), int):
             steps = options[key]
             break
+    limits = {
+        getattr(a, "params", {}).get("max_steps") for a in getattr(spec, "algorithms", ())
+    }
+    if len(limits) == 1 and isinstance(next(iter(limits)), int):
+        steps = next(iter(limits))  # the learners' own episode limit overrides the env's
     return ExperimentReport(
         name=spec.name,
         results=results,
