@@ -86,7 +86,8 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[Any], None], bin
         raise
 
 
-def _suffix(path: Path) -> str:
+def case_base_suffix(path: Path) -> str:
+    """The file's format, ``".json"`` or ``".npz"`` (:class:`FileFormatError` otherwise)."""
     s = path.suffix.lower()
     if s not in (".json", ".npz"):
         raise FileFormatError(
@@ -98,7 +99,7 @@ def _suffix(path: Path) -> str:
 def save_case_base(case_base: CaseBase, path: str | os.PathLike[str]) -> Path:
     """Write ``case_base`` to ``path`` (format by suffix: ``.json`` or ``.npz``), atomically."""
     path = Path(path)
-    fmt = _suffix(path)
+    fmt = case_base_suffix(path)
     if fmt == ".json":
         text = json.dumps(case_base.to_dict(), allow_nan=False, indent=1)
         atomic_write(path, lambda f: f.write(text + "\n"), binary=False)
@@ -327,7 +328,7 @@ def load_case_base(path: str | os.PathLike[str], n_actions: int | None = None) -
         FileFormatError: a missing, truncated, mistyped, hostile or invalid file.
     """
     path = Path(path)
-    fmt = _suffix(path)
+    fmt = case_base_suffix(path)
     _check_size(path)
     cb = _load_json(path) if fmt == ".json" else _load_npz(path)
     if n_actions is not None and cb.n_actions != n_actions:

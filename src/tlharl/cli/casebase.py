@@ -1,0 +1,287 @@
+"""``tlharl casebase``: build a case base from a saved Q table, and show one.
+
+::
+
+    tlharl casebase build Q.npz --env ENV --cases N [--seed S]
+                          [--strategy random|visited|all] [--env-option KEY=VALUE ...]
+                          --out CB.json|CB.npz
+    tlharl casebase show CB.json [--limit N] [--plot FILE.png]
+
+``Q.npz`` is what ``tlharl learn --save`` writes: an array ``q`` of shape
+``(n_states, n_actions)`` (float64) plus metadata arrays (an optional
+``q0`` scalar is used for the ``visited`` strategy, an optional ``visits``
+array of per-state counts too). It is read with ``np.load(allow_pickle=False)``.
+Handlers raise :mod:`tlharl.errors` exceptions on bad input; the main
+command turns them into a one-line message and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tlharl.errors import ConfigError, EnvironmentSpecError, FileFormatError
+
+_PLOT_FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
+
+
+def add_parser(subparsers: Any) -> None:
+    """Register ``casebase build`` and ``casebase show`` (handlers in ``func``)."""
+    parser = subparsers.add_parser(
+        "casebase",
+        help="build a case base from a Q table, or show one",
+        description="Case bases (Bianchi et al. 2017, Algorithm 3, step 2).",
+    )
+    sub = parser.add_subparsers(dest="casebase_command", metavar="{build,show}")
+    sub.required = True
+
+    build = sub.add_parser("build", help="build a case base from a saved Q table")
+    build.add_argument("q_file", metavar="Q.npz", help="Q table saved by `tlharl learn --save`")
+    build.add_argument("--env", required=True, help="environment id the Q table was learned on")
+    build.add_argument("--cases", type=int, default=None, help="number of cases N")
+    build.add_argument("--seed", type=int, default=0, help="seed of the sample (default 0)")
+    build.add_argument(
+        "--strategy",
+        choices=("random", "visited", "all"),
+        default="random",
+        help="which states hold cases (default random)",
+    )
+    build.add_argument(
+        "--env-option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="environment constructor option (VALUE read as JSON, else as text); repeatable",
+    )
+    build.add_argument("--out", required=True, help="output file, .json or .npz")
+    build.set_defaults(func=run_build)
+
+    show = sub.add_parser("show", help="print the cases as a table, optionally plot them")
+    show.add_argument("case_base", metavar="CB.json", help="case base file (.json or .npz)")
+    show.add_argument("--limit", type=int, default=None, help="print at most N cases")
+    show.add_argument(
+        "--plot", default=None, metavar="FILE.png", help="draw the cases in problem space"
+    )
+    show.set_defaults(func=run_show)
+
+
+# -- helpers ----------------------------------------------------------------------------------
+def parse_env_options(items: list[str]) -> dict[str, Any]:
+    """``["width=10", "start=[0,0]"]`` -> ``{"width": 10, "start": [0, 0]}``."""
+    options: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip().isidentifier():
+            raise ConfigError(f"--env-option must be KEY=VALUE with KEY a name, got {item!r}")
+        try:
+            options[key.strip()] = json.loads(value, parse_constant=_reject_constant)
+        except (json.JSONDecodeError, ConfigError):
+            options[key.strip()] = value
+    return options
+
+
+def _reject_constant(name: str) -> None:
+    raise ConfigError(f"non-finite value {name}")
+
+
+def resolve_kernel(env_id: str, options: dict[str, Any] | None = None) -> Any:
+    """The compiled kernel of a tlharl environment id (``gymnasium.make(id).unwrapped.kernel``).
+
+    Raises:
+        EnvironmentSpecError: an unknown id, or an environment without a kernel.
+        ConfigError: a bad environment option.
+    """
+    import gymnasium as gym
+
+    import tlharl  # noqa: F401 - registers the environments
+
+    try:
+        env = gym.make(env_id, **(options or {}))
+    except gym.error.Error as exc:
+        known = ", ".join(sorted(k for k in gym.registry if k.startswith("tlharl/")))
+        raise EnvironmentSpecError(
+            f"unknown environment {env_id!r} ({type(exc).__name__}); tlharl ids: {known}"
+        ) from None
+    except TypeError as exc:
+        raise ConfigError(f"bad option for {env_id}: {exc}") from None
+    kernel = getattr(env.unwrapped, "kernel", None)
+    env.close()
+    if kernel is None:
+        raise EnvironmentSpecError(
+            f"{env_id} is not a tlharl kernel environment; case bases need a tlharl id"
+        )
+    return kernel
+
+
+def load_q_file(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a ``tlharl learn --save`` file: ``q`` (validated) and its metadata arrays.
+
+    Raises:
+        FileFormatError: missing, truncated, pickled or malformed file, or a bad ``q``.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileFormatError(f"{path}: no such file")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if not isinstance(z, np.lib.npyio.NpzFile):
+                raise FileFormatError(f"{path}: not an .npz archive")
+            arrays = {k: z[k] for k in z.files}
+    except FileFormatError:
+        raise
+    except ValueError as exc:
+        raise FileFormatError(f"{path}: unreadable array ({exc})".splitlines()[0]) from None
+    except (zipfile.BadZipFile, EOFError, OSError, KeyError) as exc:
+        raise FileFormatError(
+            f"{path}: truncated or not an .npz archive ({type(exc).__name__})"
+        ) from None
+    if "q" not in arrays:
+        raise FileFormatError(f"{path}: no array 'q' (arrays: {sorted(arrays)})")
+    q = arrays["q"]
+    if q.ndim != 2 or q.dtype.kind != "f":
+        raise FileFormatError(f"{path}: q must be a 2-d float array, got {q.dtype} {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise FileFormatError(f"{path}: q holds NaN or infinite values")
+    return arrays
+
+
+def _optional_scalar(arrays: dict[str, np.ndarray], key: str) -> float | None:
+    v = arrays.get(key)
+    if v is None or v.shape != () or v.dtype.kind not in "fiu" or not np.isfinite(v):
+        return None
+    return float(v)
+
+
+# -- handlers ---------------------------------------------------------------------------------
+def run_build(args: argparse.Namespace) -> int:
+    """``casebase build``: Q table + environment → case base file."""
+    from tlharl.cbr import build_from_kernel, save_case_base
+    from tlharl.cbr.io import case_base_suffix
+
+    out = Path(args.out)
+    case_base_suffix(out)  # reject a bad output name before any work
+    if args.cases is None and args.strategy != "all":
+        raise ConfigError("--cases N is required unless --strategy all")
+    arrays = load_q_file(args.q_file)
+    kernel = resolve_kernel(args.env, parse_env_options(args.env_option))
+    q = arrays["q"]
+    if q.shape != (kernel.n_states, kernel.n_actions):
+        raise FileFormatError(
+            f"{args.q_file}: q has shape {q.shape}, {args.env} needs "
+            f"({kernel.n_states}, {kernel.n_actions})"
+        )
+    visits = arrays.get("visits")
+    if visits is not None and visits.shape != (kernel.n_states,):
+        visits = None
+    q0 = _optional_scalar(arrays, "q0")
+    cb = build_from_kernel(
+        q,
+        kernel,
+        args.cases,
+        seed=args.seed,
+        strategy=args.strategy,
+        visited=visits,
+        q0=0.0 if q0 is None else q0,
+        metadata={"source_env_id": args.env, "q_file": Path(args.q_file).name},
+    )
+    save_case_base(cb, out)
+    print(f"wrote {out}: {len(cb)} cases over {cb.dim} features ({', '.join(cb.feature_names)})")
+    return 0
+
+
+def format_table(cb: Any, limit: int | None = None) -> str:
+    """The cases as a fixed-width text table."""
+    names = [
+        n + (f" [{u}]" if u else "")
+        for n, u in zip(cb.feature_names, cb.feature_units, strict=True)
+    ]
+    header = ["case", *names, "action"]
+    if cb.source_states is not None:
+        header.append("source state")
+    rows = []
+    n = len(cb) if limit is None else min(limit, len(cb))
+    for i in range(n):
+        row = [str(i), *(f"{v:.6g}" for v in cb.problems[i]), cb.action_label(int(cb.actions[i]))]
+        if cb.source_states is not None:
+            row.append(str(int(cb.source_states[i])))
+        rows.append(row)
+    widths = [max(len(h), *(len(r[j]) for r in rows)) for j, h in enumerate(header)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(header, widths, strict=True))]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
+    if n < len(cb):
+        lines.append(f"... {len(cb) - n} more cases")
+    return "\n".join(lines)
+
+
+def plot_case_base(cb: Any, path: str | Path) -> Path:
+    """Draw the cases in problem space (first two features) coloured by action; atomic write.
+
+    Raises:
+        ConfigError: the file name does not end in .png, .svg or .pdf.
+    """
+    from tlharl.cbr.io import atomic_write
+
+    path = Path(path)
+    fmt = _PLOT_FORMATS.get(path.suffix.lower())
+    if fmt is None:
+        raise ConfigError(f"--plot file must end in {', '.join(_PLOT_FORMATS)}, got {path.name!r}")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = [
+        n + (f" [{u}]" if u else "")
+        for n, u in zip(cb.feature_names, cb.feature_units, strict=True)
+    ]
+    p = cb.problems
+    x = p[:, 0]
+    y = p[:, 1] if cb.dim > 1 else np.zeros(len(cb))
+    fig, ax = plt.subplots(figsize=(6, 5))
+    try:
+        cmap = plt.get_cmap("tab10" if cb.n_actions <= 10 else "tab20")
+        for a in range(cb.n_actions):
+            sel = cb.actions == a
+            if np.any(sel):
+                ax.scatter(x[sel], y[sel], s=30, color=cmap(a % cmap.N), label=cb.action_label(a))
+        ax.set_xlabel(labels[0])
+        ax.set_ylabel(labels[1] if cb.dim > 1 else "")
+        title = f"{len(cb)} cases"
+        if cb.dim > 2:
+            title += f" (first 2 of {cb.dim} features)"
+        ax.set_title(title)
+        ax.legend(title="action", fontsize="small")
+        buf = io.BytesIO()
+        fig.savefig(buf, format=fmt, dpi=100, bbox_inches="tight")
+    finally:
+        plt.close(fig)
+    data = buf.getvalue()
+    atomic_write(path, lambda f: f.write(data), binary=True)
+    return path
+
+
+def run_show(args: argparse.Namespace) -> int:
+    """``casebase show``: print the cases, optionally plot them."""
+    from tlharl.cbr import load_case_base
+
+    if args.limit is not None and args.limit < 0:
+        raise ConfigError(f"--limit must be >= 0, got {args.limit}")
+    if args.plot is not None and Path(args.plot).suffix.lower() not in _PLOT_FORMATS:
+        raise ConfigError(f"--plot file must end in {', '.join(_PLOT_FORMATS)}, got {args.plot!r}")
+    cb = load_case_base(args.case_base)
+    meta = cb.metadata
+    extra = ", ".join(f"{k}={v}" for k, v in sorted(meta.items()))
+    print(f"{args.case_base}: {len(cb)} cases, {cb.dim} features, {cb.n_actions} actions")
+    if extra:
+        print(f"metadata: {extra}")
+    print(format_table(cb, args.limit))
+    if args.plot is not None:
+        plot_case_base(cb, args.plot)
+        print(f"wrote {args.plot}")
+    return 0
