@@ -180,17 +180,25 @@ class ResultStore:
         if directory.exists() and not directory.is_dir():
             raise SpecError(f"{directory} exists and is not a folder")
         if directory.is_dir():
-            cls._check_existing(directory, spec)
+            cls.check_folder(directory, spec)
         directory.mkdir(parents=True, exist_ok=True)
         with cls._locked(directory):
             if (directory / SPEC_FILE).exists():  # re-check under the lock
-                cls._check_existing(directory, spec)
+                cls.check_folder(directory, spec)
             store = cls(directory, spec)
             store._prepare()
             yield store
 
     @staticmethod
-    def _check_existing(directory: Path, spec: ExperimentSpec) -> None:
+    def check_folder(directory: Path, spec: ExperimentSpec) -> None:
+        """Refuse (SpecError) a folder that :meth:`open` would refuse; write nothing.
+
+        A missing or empty folder, or one holding results of the same run
+        identity and library version, is accepted.
+        """
+        directory = Path(directory)
+        if not directory.is_dir():
+            return
         entries = [p.name for p in directory.iterdir() if not p.name.startswith(_TMP_PREFIX)]
         if SPEC_FILE not in entries:
             foreign = sorted(set(entries) - {_LOCK})

@@ -1,0 +1,178 @@
+"""The logic of ``tlharl reproduce``, ``tlharl plot`` and ``tlharl report``.
+
+``reproduce`` runs experiments (presets by name or spec files by path; by
+default the paper's three, :data:`~.presets.PAPER_PRESETS`) into
+``OUT/NAME/`` folders (:mod:`.store`), then writes the figures and the report
+of everything in ``OUT`` (:mod:`tlharl.report`). Every experiment is checked
+— spec, environment, learners, heuristic providers, claims, and that its
+folder is new or holds the same experiment — before the first unit runs, so
+bad input fails at once with one line and nothing written.
+
+This module orchestrates and so sits above the layers it calls: the
+experiments package proper never imports :mod:`tlharl.report`; only the
+functions here do, lazily (:func:`render_report`, :func:`plot`, :func:`report`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from tlharl.errors import SpecError, TlharlError
+from tlharl.experiments.presets import PAPER_PRESETS, resolve_experiment
+from tlharl.experiments.runner import RunSummary, check_runnable, run_experiment
+from tlharl.experiments.spec import ExperimentSpec
+from tlharl.experiments.store import ResultStore
+
+#: Default output folders of a full and of a quick reproduction.
+DEFAULT_OUT = Path("results")
+DEFAULT_QUICK_OUT = Path("results-quick")
+
+
+@dataclass
+class ReproduceOutcome:
+    """What :func:`reproduce` did: one run summary per experiment, the report it wrote."""
+
+    out: Path
+    runs: list[RunSummary]
+    report: Any  # tlharl.report.ReportFiles, or None when not written
+    seconds: float
+
+
+def resolve_specs(
+    experiments: Sequence[str | Path] = (),
+    *,
+    sessions: int | None = None,
+    episodes: int | None = None,
+    quick: bool = False,
+) -> list[ExperimentSpec]:
+    """The specs to run: named presets or spec files (default: the paper's), at their scale.
+
+    ``quick`` takes each spec's ``[quick]`` scale; ``sessions`` / ``episodes``
+    override either scale.
+    """
+    names = list(experiments) or list(PAPER_PRESETS)
+    specs = []
+    for name in names:
+        spec = resolve_experiment(name)
+        if quick:
+            spec = spec.quick_scale()
+        specs.append(spec.with_scale(sessions=sessions, episodes=episodes))
+    seen: dict[str, str] = {}
+    for name, spec in zip(names, specs, strict=True):
+        if spec.name in seen:
+            raise SpecError(
+                f"experiments {seen[spec.name]!r} and {str(name)!r} are both named "
+                f"{spec.name!r}; each needs its own name (it is their output folder)"
+            )
+        seen[spec.name] = str(name)
+    return specs
+
+
+def check_claims(spec: ExperimentSpec) -> None:
+    """Each ``[[claims]]`` table must build a ``tlharl.report.Claim`` on the spec's algorithms."""
+    if not spec.claims:
+        return
+    from tlharl.report import Claim
+
+    accepted = ", ".join(f.name for f in fields(Claim))
+    for i, table in enumerate(spec.claims):
+        where = f"experiment {spec.name!r}: claims[{i}]"
+        try:
+            claim = Claim(**table)
+        except TypeError as exc:
+            raise SpecError(f"{where}: {exc}; accepted keys: {accepted}") from None
+        except TlharlError as exc:
+            raise SpecError(f"{where}: {exc}") from None
+        for algorithm in (claim.a, claim.b):
+            if algorithm not in spec.algorithm_names:
+                raise SpecError(
+                    f"{where}: names algorithm {algorithm!r}, which is not in the "
+                    f"spec; accepted: {', '.join(spec.algorithm_names)}"
+                )
+        if claim.experiment not in (None, spec.name):
+            raise SpecError(f"{where}: belongs to experiment {claim.experiment!r}")
+
+
+def preflight(specs: Sequence[ExperimentSpec], out: Path) -> None:
+    """Check every experiment before any runs (SpecError on the first problem)."""
+    for spec in specs:
+        check_runnable(spec)
+        check_claims(spec)
+        folder = out / spec.name
+        if folder.exists():
+            if not folder.is_dir():
+                raise SpecError(f"{folder} exists and is not a folder")
+            ResultStore.check_folder(folder, spec)
+
+
+def reproduce(
+    experiments: Sequence[str | Path] = (),
+    *,
+    sessions: int | None = None,
+    episodes: int | None = None,
+    out: str | Path | None = None,
+    backend: str = "processes",
+    address: str | None = None,
+    quick: bool = False,
+    workers: int | None = None,
+    window: int | None = None,
+    progress: bool = True,
+    write_report: bool = True,
+) -> ReproduceOutcome:
+    """Run (or resume) experiments into ``out`` and write their figures and report.
+
+    Args:
+        experiments: preset names or spec paths; empty: the paper's three presets.
+        sessions, episodes: override the scale (after ``quick``).
+        out: the output folder (default ``results``, or ``results-quick`` with ``quick``).
+        backend, address, workers, progress: as :func:`~.runner.run_experiment`.
+        quick: each spec's declared reduced scale.
+        window: moving-average window of the figures and claims (``None``: none).
+        write_report: write ``OUT/report.md``/``.html`` and ``OUT/figures/``.
+    """
+    t0 = time.perf_counter()
+    out = Path(out) if out is not None else (DEFAULT_QUICK_OUT if quick else DEFAULT_OUT)
+    specs = resolve_specs(experiments, sessions=sessions, episodes=episodes, quick=quick)
+    preflight(specs, out)
+    runs = [
+        run_experiment(
+            spec,
+            out / spec.name,
+            backend=backend,
+            address=address,
+            workers=workers,
+            progress=progress,
+        )
+        for spec in specs
+    ]
+    files = render_report(out, window=window) if write_report else None
+    return ReproduceOutcome(out=out, runs=runs, report=files, seconds=time.perf_counter() - t0)
+
+
+# --------------------------------------------------------------------------- figures and report
+
+
+def render_report(out: str | Path, *, window: int | None = None):
+    """Write the figures and ``report.md``/``report.html`` of every experiment in ``out``.
+
+    The boundary to :mod:`tlharl.report` (which draws with :mod:`tlharl.plots`).
+    """
+    from tlharl.report import report_dir
+
+    return report_dir(Path(out), window=window)
+
+
+def plot(directory: str | Path, *, window: int | None = None) -> list[Path]:
+    """``tlharl plot DIR``: redraw the figures from stored results (DIR or its sub-folders)."""
+    from tlharl.report import plot_dir
+
+    return plot_dir(Path(directory), window=window)
+
+
+def report(directory: str | Path, *, window: int | None = None):
+    """``tlharl report DIR``: rewrite the report (and figures) from stored results."""
+    return render_report(directory, window=window)
