@@ -226,3 +226,13 @@ def test_report_from_a_stored_experiment_folder(tmp_path):
     from tlharl.errors import FileFormatError
     with pytest.raises(FileFormatError, match="no tlharl results"):
         report.experiment_dirs(tmp_path)
+
+
+def test_figure_names_stay_unique_when_labels_slug_alike(tmp_path):
+    rng = np.random.default_rng(4)
+    curves = {k: rng.normal(size=(3, 5)) for k in ("Q(λ)", "Q λ", "QL")}
+    exp = report.ExperimentReport(name="x", results=_frame(curves), metric="goals",
+                                  comparisons=(("Q(λ)", "QL"), ("Q λ", "QL")))
+    figs = report.plot_experiment(exp, tmp_path, formats=("png",))
+    names = [p.name for ps in figs.values() for p in ps]
+    assert names == ["x_curves.png", "x_t_q-l-vs-ql.png", "x_t_q-l-vs-ql-2.png"]

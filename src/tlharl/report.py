@@ -402,6 +402,21 @@ def experiment_from_spec(
     )
 
 
+def _figure_stems(exp: ExperimentReport, fig_dir: Path) -> dict[str, Path]:
+    """File stems of the experiment's figures, unique even when two names slug alike."""
+    base = plots.slug(exp.name)
+    stems = {"curves": fig_dir / f"{base}_curves"}
+    used = {stems["curves"].name}
+    for a, b in exp.pairs():
+        name = f"{base}_t_{plots.slug(a)}-vs-{plots.slug(b)}"
+        unique, i = name, 2
+        while unique in used:
+            unique, i = f"{name}-{i}", i + 1
+        used.add(unique)
+        stems[f"t:{a}|{b}"] = fig_dir / unique
+    return stems
+
+
 def plot_experiment(
     exp: ExperimentReport,
     out_dir: str | Path,
@@ -415,12 +430,12 @@ def plot_experiment(
     results, or with fewer than 2 sessions, are skipped.
     """
     curves = stats.to_arrays(exp.results, exp.metric)
-    out_dir = Path(out_dir)
+    stems = _figure_stems(exp, Path(out_dir))
     title = exp.title or exp.name
     figs: dict[str, list[Path]] = {}
     figs["curves"] = plots.plot_learning_curves(
         curves,
-        out_dir / f"{plots.slug(exp.name)}_curves",
+        stems["curves"],
         metric=exp.metric,
         title=f"{title}: learning curves",
         episode_steps=exp.episode_steps,
@@ -435,7 +450,7 @@ def plot_experiment(
         figs[f"t:{a}|{b}"] = plots.plot_t_curve(
             curves[a],
             curves[b],
-            out_dir / f"{plots.slug(exp.name)}_t_{plots.slug(a)}-vs-{plots.slug(b)}",
+            stems[f"t:{a}|{b}"],
             name_a=a,
             name_b=b,
             direction=exp.direction,
@@ -773,12 +788,8 @@ def write_report(
 def _existing_figures(
     exp: ExperimentReport, fig_dir: Path, formats: Sequence[str]
 ) -> dict[str, list[Path]]:
-    base = plots.slug(exp.name)
     out: dict[str, list[Path]] = {}
-    stems = {"curves": fig_dir / f"{base}_curves"}
-    for a, b in exp.pairs():
-        stems[f"t:{a}|{b}"] = fig_dir / f"{base}_t_{plots.slug(a)}-vs-{plots.slug(b)}"
-    for key, s in stems.items():
+    for key, s in _figure_stems(exp, fig_dir).items():
         paths = [s.with_name(s.name + "." + f) for f in formats]
         paths = [p for p in paths if p.exists()]
         if paths:
