@@ -31,17 +31,22 @@ from tlharl.learn.traces import TraceSet
 Discretiser = Callable[[Any], int]
 
 
+def _describe(space: gym.Space) -> str:
+    return f"{type(space).__name__}{tuple(space.shape) if space.shape else ''}"
+
+
 def discrete_sizes(env: gym.Env, n_states: int | None = None) -> tuple[int, int]:
     """``(n_states, n_actions)`` of an environment, or a clear error."""
     if not isinstance(env.action_space, gym.spaces.Discrete):
         raise EnvironmentSpecError(
-            f"action space {env.action_space} is not Discrete; tabular learners need Discrete"
+            f"action space {_describe(env.action_space)} is not Discrete; "
+            "tabular learners need Discrete actions"
         )
     if n_states is None:
         if not isinstance(env.observation_space, gym.spaces.Discrete):
             raise EnvironmentSpecError(
-                f"observation space {env.observation_space} is not Discrete; "
-                "pass a discretiser and its n_states"
+                f"observation space {_describe(env.observation_space)} is not Discrete; "
+                "tabular learners need Discrete observations or a discretiser"
             )
         n_states = int(env.observation_space.n)
     return int(n_states), int(env.action_space.n)

@@ -1,0 +1,60 @@
+"""The ``tlharl`` command: one module per sub-command, each with ``add_parser(subparsers)``.
+
+Bad input of any kind ends in one line on standard error and exit code 2,
+never a traceback (:func:`main`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from tlharl import __version__
+from tlharl.errors import TlharlError
+
+#: Sub-command modules under ``tlharl.cli``, in the order ``--help`` lists them.
+COMMANDS: tuple[str, ...] = ("learn", "bench")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (``tlharl: error: ...``) and exit code 2."""
+
+    def error(self, message: str):  # type: ignore[override]
+        sys.stderr.write(f"tlharl: error: {message} (see '{self.prog} --help')\n")
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="tlharl",
+        description="Transfer Learning Heuristically Accelerated Reinforcement Learning "
+        "(Bianchi et al., 2017).",
+    )
+    parser.add_argument("--version", action="version", version=f"tlharl {__version__}")
+    subparsers = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for name in COMMANDS:
+        importlib.import_module(f"tlharl.cli.{name}").add_parser(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code (0, 2 on bad input, 130 on Ctrl-C)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.handler(args) or 0)
+    except TlharlError as error:
+        sys.stderr.write(f"tlharl: error: {error}\n")
+        return 2
+    except (FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError) as error:
+        sys.stderr.write(f"tlharl: error: {error.strerror}: {error.filename}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("tlharl: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

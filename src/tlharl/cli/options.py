@@ -1,0 +1,55 @@
+"""Argument helpers shared by the sub-commands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from tlharl.errors import ConfigError
+
+
+def parse_option(text: str) -> tuple[str, Any]:
+    """``KEY=VALUE``, VALUE read as JSON when it parses (numbers, booleans, lists), else text."""
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    try:
+        return key, json.loads(value)
+    except json.JSONDecodeError:
+        return key, value
+
+
+def output_path(path: str, suffixes: tuple[str, ...]) -> Path:
+    """Check an output path before any work: accepted suffix, existing writable folder."""
+    target = Path(path)
+    if target.suffix.lower() not in suffixes:
+        raise ConfigError(f"output file {path} must end with {' or '.join(suffixes)}")
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise ConfigError(f"cannot write {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise ConfigError(f"cannot write {path}: folder {folder} is not writable")
+    if target.is_dir():
+        raise ConfigError(f"cannot write {path}: it is a folder")
+    return target
+
+
+def write_atomically(target: Path, write: Callable[[Path], None]) -> None:
+    """Call ``write(tmp)`` on a temporary file beside ``target``, then rename it into place.
+
+    Nothing is left behind if ``write`` fails: no partial ``target``, no temporary file.
+    """
+    handle, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.",
+                                        suffix=target.suffix)
+    os.close(handle)
+    tmp = Path(tmp_name)
+    try:
+        write(tmp)
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -1,0 +1,60 @@
+"""Q-table files: ``.npz`` with array ``q`` (n_states, n_actions) float64 and JSON metadata.
+
+The file holds only plain arrays — ``q``, one ``metric_<name>`` array per
+per-episode metric, and ``meta``, a 0-d unicode array with a JSON object
+(environment, options, learner parameters, episodes, seed, library
+version) — so it loads with ``numpy.load(allow_pickle=False)`` and loading
+never executes code.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tlharl.errors import FileFormatError
+
+SCHEMA = "tlharl.qtable/1"
+
+
+def save_q(path: Path, q: np.ndarray, meta: dict[str, Any],
+           metrics: dict[str, np.ndarray] | None = None) -> None:
+    """Write a Q-table file (the caller makes it atomic, see ``cli.options.write_atomically``)."""
+    arrays = {"q": np.asarray(q, dtype=np.float64),
+              "meta": np.array(json.dumps({"schema": SCHEMA, **meta}))}
+    for name, values in (metrics or {}).items():
+        arrays[f"metric_{name}"] = np.asarray(values)
+    with open(path, "wb") as handle:
+        np.savez_compressed(handle, **arrays)
+
+
+def load_q(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
+    """Read and validate a Q-table file; returns ``(q, meta)``."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if "q" not in data.files:
+                raise FileFormatError(f"{path}: no array 'q' (not a tlharl Q-table file)")
+            q = data["q"]
+            meta_text = str(data["meta"][()]) if "meta" in data.files else "{}"
+    except FileFormatError:
+        raise
+    except FileNotFoundError:
+        raise FileFormatError(f"{path}: no such file") from None
+    except (ValueError, OSError, zipfile.BadZipFile, EOFError, KeyError) as error:
+        raise FileFormatError(f"{path}: not a readable .npz file ({error})") from None
+    if q.ndim != 2 or q.shape[0] < 1 or q.shape[1] < 1 or q.dtype != np.float64:
+        raise FileFormatError(f"{path}: 'q' must be float64 of shape (n_states, n_actions), "
+                              f"got {q.dtype} {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise FileFormatError(f"{path}: 'q' holds non-finite values")
+    try:
+        meta = json.loads(meta_text)
+    except json.JSONDecodeError:
+        raise FileFormatError(f"{path}: 'meta' is not valid JSON") from None
+    if not isinstance(meta, dict):
+        raise FileFormatError(f"{path}: 'meta' must be a JSON object")
+    return q, meta
