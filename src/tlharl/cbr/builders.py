@@ -9,7 +9,7 @@ retrieved after the end of the learning phase".
 Rules implemented here:
 
 * a case's action is the state's best action ``argmax_a Q(s, a)``; among
-  actions tied for the best (within ``tie_tol``) the lowest index is taken;
+  actions tied for the best the lowest index is taken;
 * a state whose actions all tie (``max Q - min Q <= tie_tol``, e.g. a state
   never updated since ``Q = q0``) has no best action distinct from its worst
   one and is skipped, so a stored action is never a worst action;
@@ -57,15 +57,14 @@ def _shuffle_prefix(items, k, rng):
 def best_actions(q: np.ndarray, tie_tol: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Best action of every state and whether the state may hold a case.
 
-    Returns ``(best, eligible)``: ``best[s]`` is the lowest action index whose Q
-    value is within ``tie_tol`` of ``max_a Q(s, a)``; ``eligible[s]`` is false
-    when every action of ``s`` is within ``tie_tol`` of the best (all tie), so
-    that no worst action can be stored.
+    Returns ``(best, eligible)``: ``best[s]`` is the lowest action index with
+    ``Q(s, a) = max_b Q(s, b)``; ``eligible[s]`` is false when
+    ``max Q(s) - min Q(s) <= tie_tol`` (all actions tie), so that a stored
+    action is always more than ``tie_tol`` better than the state's worst.
     """
     q = np.asarray(q, dtype=np.float64)
-    top = q.max(axis=1)
-    best = np.argmax(q >= (top - tie_tol)[:, None], axis=1).astype(np.int64)
-    eligible = (top - q.min(axis=1)) > tie_tol
+    best = np.argmax(q, axis=1).astype(np.int64)  # first occurrence of the maximum
+    eligible = (q.max(axis=1) - q.min(axis=1)) > tie_tol
     return best, eligible
 
 
