@@ -22,7 +22,8 @@ def make_env(env_id: str, **options: Any) -> gym.Env:
         tlharl_ids = ", ".join(ENVIRONMENTS)
         raise EnvironmentSpecError(
             f"unknown environment {env_id!r} ({error}); tlharl's own: {tlharl_ids}, "
-            "or any registered Gymnasium id with Discrete spaces (FrozenLake-v1, Taxi-v3, ...)"
+            "or any registered Gymnasium id with Discrete spaces "
+            "(FrozenLake-v1, CliffWalking-v1, Taxi-v4, ...)"
         ) from None
     except TypeError as error:
         raise EnvironmentSpecError(f"bad option for {env_id}: {error}") from None

@@ -1,0 +1,115 @@
+"""``tlharl learn`` and ``tlharl bench``: outputs, file round trip, one-line errors with exit 2."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tlharl.cli import main
+from tlharl.errors import FileFormatError
+from tlharl.learn import LearnerConfig, run_session
+from tlharl.learn.qfile import load_q
+
+
+def test_learn_saves_a_pickle_free_npz_equal_to_the_engine(tmp_path, capsys):
+    target = tmp_path / "q.npz"
+    code = main(["learn", "tlharl/FrozenLake-v0", "-o", "map_name=8x8", "--algo", "qlambda",
+                 "--episodes", "300", "--seed", "4", "--lam", "0.5", "--save", str(target),
+                 "--no-progress"])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "episodes       300" in out and "mean return" in out
+    with np.load(target, allow_pickle=False) as data:
+        q = data["q"]
+        steps = data["metric_steps"]
+    from tlharl.envs.frozenlake import make_kernel
+
+    expected = run_session(make_kernel("8x8"), LearnerConfig(algo="qlambda", lam=0.5), seed=4,
+                           episodes=300)
+    np.testing.assert_array_equal(q, expected.q)
+    np.testing.assert_array_equal(steps, expected.metrics["steps"])
+    q2, meta = load_q(target)
+    assert meta["config"]["lam"] == 0.5 and meta["env_options"] == {"map_name": "8x8"}
+    assert meta["engine"] == "compiled" and q2.dtype == np.float64
+    assert [p.name for p in tmp_path.iterdir()] == ["q.npz"]
+
+
+def test_learn_runs_any_discrete_gymnasium_env(tmp_path):
+    target = tmp_path / "taxi.npz"
+    assert main(["learn", "Taxi-v4", "--episodes", "20", "--save", str(target),
+                 "--no-progress"]) == 0
+    q, meta = load_q(target)
+    assert q.shape == (500, 6) and meta["engine"] == "python"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["learn", "NoSuchEnv-v0"], "unknown environment"),
+        (["learn", "CartPole-v1"], "not Discrete"),
+        (["learn", "FrozenLake-v1", "--alpha", "0"], "alpha must be in (0, 1]"),
+        (["learn", "FrozenLake-v1", "--gamma", "nan"], "gamma must be finite"),
+        (["learn", "FrozenLake-v1", "--episodes", "-3"], "--episodes must be >= 1"),
+        (["learn", "FrozenLake-v1", "--algo", "sarsa"], "invalid choice"),
+        (["learn", "FrozenLake-v1", "-o", "novalue"], "KEY=VALUE"),
+        (["learn", "FrozenLake-v1", "-o", "bogus=1"], "bad option"),
+    ],
+)
+def test_bad_input_gives_one_line_and_exit_2(tmp_path, capsys, args, message):
+    target = tmp_path / "out.npz"
+    try:
+        code = main([*args, "--save", str(target), "--no-progress"])
+    except SystemExit as stop:  # argparse errors
+        code = stop.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and err[0].startswith("tlharl: error:") and message in err[0]
+    assert not target.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_unwritable_or_wrong_save_paths_are_refused_before_learning(tmp_path, capsys):
+    assert main(["learn", "FrozenLake-v1", "--save", str(tmp_path / "no" / "q.npz")]) == 2
+    assert main(["learn", "FrozenLake-v1", "--save", str(tmp_path / "q.json")]) == 2
+    if os.geteuid() != 0:  # root may write anywhere
+        locked = tmp_path / "locked"
+        locked.mkdir(mode=0o500)
+        assert main(["learn", "FrozenLake-v1", "--save", str(locked / "q.npz")]) == 2
+    errors = capsys.readouterr().err.strip().splitlines()
+    assert all(line.startswith("tlharl: error:") for line in errors)
+
+
+def test_hostile_and_truncated_q_files_are_rejected(tmp_path):
+    good = tmp_path / "good.npz"
+    main(["learn", "FrozenLake-v1", "--episodes", "5", "--save", str(good), "--no-progress"])
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(good.read_bytes()[:100])
+    with pytest.raises(FileFormatError):
+        load_q(truncated)
+    hostile = tmp_path / "hostile.npz"
+    np.savez(hostile, q=np.array([object()], dtype=object))
+    with pytest.raises(FileFormatError):
+        load_q(hostile)
+    bad_values = tmp_path / "nan.npz"
+    np.savez(bad_values, q=np.full((2, 2), np.nan))
+    with pytest.raises(FileFormatError, match="non-finite"):
+        load_q(bad_values)
+
+
+def test_console_script_and_bench_output(tmp_path):
+    exe = Path(sys.executable).with_name("tlharl")
+    result = subprocess.run([str(exe), "learn", "Nope-v0", "--save", str(tmp_path / "q.npz")],
+                            capture_output=True, text=True, check=False)
+    assert result.returncode == 2
+    assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
+    bench = subprocess.run([str(exe), "bench", "--only", "learners", "--quick"],
+                           capture_output=True, text=True, check=True)
+    rows = [json.loads(line) for line in bench.stdout.strip().splitlines()]
+    measured = [r for r in rows if r["bench"] == "learner_steps"]
+    assert {r["impl"] for r in measured} == {"compiled", "python-loop+gymnasium"}
+    assert all(r["steps_per_s"] > 0 for r in measured)
