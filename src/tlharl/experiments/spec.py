@@ -109,6 +109,12 @@ def _learner_fields() -> dict[str, Any]:
     return {f.name: f.default for f in dataclasses.fields(LearnerConfig) if f.name != "algo"}
 
 
+def _learner_config_class():
+    from tlharl.learn.config import LearnerConfig
+
+    return LearnerConfig
+
+
 def _applies(parameter: str, algo: str) -> bool:
     """Whether a learner parameter has any effect on ``algo``."""
     if parameter in TRACE_PARAMETERS:
@@ -534,7 +540,10 @@ def _algorithms(w: _Where, raw: Any, raw_defaults: Any) -> tuple[AlgorithmSpec, 
             provider=provider,
             provider_options=provider_options,
         )
-        spec.learner_config()  # ranges are LearnerConfig's; its ConfigError becomes a SpecError
+        try:  # ranges are LearnerConfig's
+            _learner_config_class()(algo=algo, **params)
+        except ConfigError as exc:
+            raise w.error(f"{where}.params", str(exc)) from None
         out.append(spec)
     return tuple(out)
 

@@ -1,0 +1,120 @@
+"""`tlharl reproduce / plot / report`: argument handling, outputs, resume, refusals."""
+
+from __future__ import annotations
+
+import argparse
+
+import pytest
+
+from tlharl.cli.reproduce import add_parser
+from tlharl.errors import SpecError
+from tlharl.experiments import reproduce as reproduce_module
+from tlharl.experiments.store import read_results
+
+SPEC = """
+name = "grid-cli"
+sessions = 3
+episodes = 8
+seed = 1
+metric = "steps"
+better = "lower"
+comparisons = [["HAQL", "Q"]]
+
+[quick]
+sessions = 2
+episodes = 6
+
+[env]
+id = "tlharl/GridWorld-v0"
+options = { width = 4, height = 3 }
+
+[[algorithms]]
+name = "Q"
+algo = "q"
+
+[[algorithms]]
+name = "HAQL"
+algo = "haql"
+provider = "model-value-iteration"
+provider_options = { episodes = 30 }
+
+[[claims]]
+a = "HAQL"
+b = "Q"
+kind = "better_throughout_first"
+paper_episode = 3
+"""
+
+
+def _run(*argv: str) -> int:
+    parser = argparse.ArgumentParser(prog="tlharl")
+    add_parser(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(list(argv))
+    return args.handler(args)
+
+
+@pytest.fixture
+def spec_file(tmp_path):
+    path = tmp_path / "grid.toml"
+    path.write_text(SPEC, encoding="utf-8")
+    return path
+
+
+def test_reproduce_writes_results_figures_and_report_then_resumes(spec_file, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert _run("reproduce", str(spec_file), "--quick", "--out", str(out), "--backend",
+                "serial", "--no-progress") == 0
+    df = read_results(out / "grid-cli")
+    assert (df["session"].nunique(), df["episode"].max()) == (2, 6)  # the quick scale
+    assert (out / "report.md").is_file() and (out / "report.html").is_file()
+    assert any((out / "figures").glob("grid-cli_curves.png"))
+    assert "grid-cli: 4 units (4 computed, 0 resumed)" in capsys.readouterr().out
+
+    assert _run("reproduce", str(spec_file), "--quick", "--out", str(out), "--backend",
+                "serial", "--no-progress") == 0
+    assert "(0 computed, 4 resumed)" in capsys.readouterr().out
+
+    (out / "report.md").unlink()
+    for path in (out / "figures").iterdir():
+        path.unlink()
+    assert _run("plot", str(out)) == 0 and any((out / "figures").glob("*.svg"))
+    assert _run("report", str(out / "grid-cli"), "--window", "2") == 0
+    assert (out / "grid-cli" / "report.md").is_file()
+
+
+def test_reproduce_refuses_other_scale_in_the_same_folder(spec_file, tmp_path):
+    out = tmp_path / "out"
+    _run("reproduce", str(spec_file), "--quick", "--out", str(out), "--backend", "serial",
+         "--no-progress")
+    with pytest.raises(SpecError, match="holds results of a different spec \\(sessions"):
+        _run("reproduce", str(spec_file), "--sessions", "3", "--out", str(out), "--backend",
+             "serial", "--no-progress")
+
+
+@pytest.mark.parametrize("argv", [
+    ["reproduce", "--sessions", "0"],
+    ["reproduce", "--episodes", "-4"],
+    ["reproduce", "--sessions", "many"],
+    ["reproduce", "--backend", "threads"],
+])
+def test_bad_counts_and_backends_exit_2(argv, capsys):
+    with pytest.raises(SystemExit) as info:
+        _run(*argv)
+    assert info.value.code == 2
+    assert "error:" in capsys.readouterr().err
+
+
+def test_unknown_experiment_is_a_spec_error(tmp_path):
+    with pytest.raises(SpecError, match="unknown experiment 'soccer'; accepted: soccer-kilobot"):
+        _run("reproduce", "soccer", "--out", str(tmp_path / "o"))
+    assert not (tmp_path / "o").exists()
+
+
+def test_ctrl_c_keeps_finished_units_and_says_how_to_resume(spec_file, tmp_path, monkeypatch,
+                                                           capsys):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(reproduce_module, "run_experiment", interrupted)
+    assert _run("reproduce", str(spec_file), "--out", str(tmp_path / "o"), "--no-progress") == 130
+    assert "run the same command again to resume" in capsys.readouterr().err

@@ -1,0 +1,298 @@
+"""The runner and results store: exact reproducibility, backends, resume after SIGKILL, refusals."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from tlharl.envs.gridworld import make_kernel as grid_kernel
+from tlharl.errors import ConfigError, SpecError
+from tlharl.experiments import providers
+from tlharl.experiments.runner import make_kernel, run_experiment
+from tlharl.experiments.spec import EnvSpec, loads_spec
+from tlharl.experiments.store import UNITS_DIR, read_results, read_spec
+from tlharl.learn import LearnerConfig, run_session
+from tlharl.rng import session_seed
+
+SPEC = """
+name = "grid-runner"
+sessions = {sessions}
+episodes = 12
+seed = 11
+metric = "steps"
+better = "lower"
+comparisons = [["HAQL", "Q"]]
+
+[env]
+id = "tlharl/GridWorld-v0"
+options = {{ width = 4, height = 4, slip = 0.1 }}
+
+[learner]
+alpha = 0.2
+gamma = 0.9
+epsilon = 0.15
+
+[[algorithms]]
+name = "Q"
+algo = "q"
+
+[[algorithms]]
+name = "Q(λ)"
+algo = "qlambda"
+params = {{ lam = 0.6 }}
+
+[[algorithms]]
+name = "HAQL"
+algo = "haql"
+provider = "model-value-iteration"
+provider_options = {{ episodes = 40 }}
+"""
+
+
+def _spec(sessions: int = 3, **replace: str):
+    text = SPEC.format(sessions=sessions)
+    for old, new in replace.items():
+        text = text.replace(old, new)
+    return loads_spec(text, source="runner-test")
+
+
+def _snapshot(folder: Path) -> dict[str, tuple[int, bytes]]:
+    return {str(p.relative_to(folder)): (p.stat().st_mtime_ns, p.read_bytes())
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def serial_run(tmp_path_factory):
+    """One uninterrupted serial run of the 3 × 3-unit spec: the reference of the other tests."""
+    folder = tmp_path_factory.mktemp("serial") / "grid-runner"
+    summary = run_experiment(_spec(), folder, backend="serial", progress=False)
+    return folder, summary, read_results(folder)
+
+
+def test_results_layout_and_one_row_per_algorithm_session_episode(serial_run):
+    folder, summary, df = serial_run
+    assert (summary.units_total, summary.units_computed, summary.units_resumed) == (9, 9, 0)
+    assert list(df.columns[:3]) == ["algorithm", "session", "episode"]
+    assert {"steps", "return", "goals", "events", "terminated", "max_delta_q"} <= set(df.columns)
+    assert len(df) == 3 * 3 * 12 and not df.duplicated(["algorithm", "session", "episode"]).any()
+    assert list(df["algorithm"].unique()) == ["Q", "Q(λ)", "HAQL"]
+    assert sorted(df["episode"].unique()) == list(range(1, 13))  # 1-based episodes
+    assert read_spec(folder) == _spec()
+    assert (folder / "spec.toml").is_file() and (folder / "meta.json").is_file()
+
+
+def test_each_unit_is_run_session_with_the_session_seed(serial_run):
+    """Independent recomputation of two units with tlharl.learn directly."""
+    _, _, df = serial_run
+    spec = _spec()
+    kernel = grid_kernel(width=4, height=4, slip=0.1)
+    table = np.load(next((serial_run[0] / "heuristics").glob("*.npy")))
+    for name, session, suggested in (("Q(λ)", 2, None), ("HAQL", 1, table)):
+        algorithm = spec.algorithm(name)
+        config = LearnerConfig(algo=algorithm.algo, **algorithm.params)
+        ref = run_session(kernel, config, seed=session_seed(11, session), episodes=12,
+                          suggested=suggested)
+        rows = df[(df["algorithm"] == name) & (df["session"] == session)]
+        for metric, values in ref.metrics.items():
+            np.testing.assert_array_equal(rows[metric].to_numpy(), values)
+
+
+def test_a_second_run_with_the_same_seed_is_identical_and_another_seed_is_not(serial_run, tmp_path):
+    _, _, df = serial_run
+    run_experiment(_spec(), tmp_path / "again", backend="serial", progress=False)
+    pd.testing.assert_frame_equal(read_results(tmp_path / "again"), df)
+    assert (tmp_path / "again" / "results.parquet").read_bytes() == (
+        serial_run[0] / "results.parquet").read_bytes()
+    run_experiment(_spec(**{"seed = 11": "seed = 12"}), tmp_path / "other", backend="serial",
+                   progress=False)
+    assert not read_results(tmp_path / "other")["steps"].equals(df["steps"])
+
+
+def test_processes_backend_equals_serial(serial_run, tmp_path):
+    run_experiment(_spec(), tmp_path / "p", backend="processes", workers=2, progress=False)
+    pd.testing.assert_frame_equal(read_results(tmp_path / "p"), serial_run[2])
+
+
+_KILLED_RUN = textwrap.dedent("""
+    import sys, time
+    from tlharl.experiments import store
+    from tlharl.experiments.runner import run_experiment
+    from tlharl.experiments.spec import loads_spec
+
+    write = store.ResultStore.write_unit
+    def slow_write(self, *args, **kwargs):  # time to be killed between units
+        write(self, *args, **kwargs)
+        time.sleep(0.25)
+    store.ResultStore.write_unit = slow_write
+    run_experiment(loads_spec(sys.stdin.read()), sys.argv[1], backend="serial", progress=False)
+""")
+
+
+def test_a_run_killed_mid_way_resumes_without_recomputing_and_equals_an_uninterrupted_one(
+    serial_run, tmp_path
+):
+    folder = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-c", _KILLED_RUN, str(folder)],
+                            stdin=subprocess.PIPE, start_new_session=True)
+    proc.stdin.write(SPEC.format(sessions=3).encode())
+    proc.stdin.close()
+    deadline = time.monotonic() + 60
+    units = folder / UNITS_DIR
+    while time.monotonic() < deadline and proc.poll() is None:
+        if units.is_dir() and len(list(units.glob("*.parquet"))) >= 3:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run ended before it could be killed"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+
+    written = {p.name: p.stat().st_mtime_ns for p in units.glob("*.parquet")}
+    assert 3 <= len(written) < 9
+    assert not (folder / "results.parquet").exists()
+    summary = run_experiment(_spec(), folder, backend="serial", progress=False)
+    assert summary.units_resumed == len(written)
+    assert summary.units_computed == 9 - len(written)
+    for name, mtime in written.items():  # finished units were not recomputed
+        assert (units / name).stat().st_mtime_ns == mtime
+    pd.testing.assert_frame_equal(read_results(folder), serial_run[2])
+
+
+def test_stray_temporaries_are_removed_and_damaged_units_recomputed(serial_run, tmp_path):
+    folder = tmp_path / "copy"
+    run_experiment(_spec(), folder, backend="serial", progress=False)
+    victim = sorted((folder / UNITS_DIR).glob("*.parquet"))[4]
+    victim.write_bytes(b"not parquet")
+    (folder / UNITS_DIR / ".tmp-leftover").write_bytes(b"half a file")
+    summary = run_experiment(_spec(), folder, backend="serial", progress=False)
+    assert (summary.units_computed, summary.units_resumed) == (1, 8)
+    assert not (folder / UNITS_DIR / ".tmp-leftover").exists()
+    pd.testing.assert_frame_equal(read_results(folder), serial_run[2])
+
+
+def test_a_folder_of_a_different_spec_is_refused_and_left_untouched(serial_run):
+    folder = serial_run[0]
+    before = _snapshot(folder)
+    for change, fragment in (({"seed = 11": "seed = 13"}, "seed: stored 11, new 13"),
+                             ({"lam = 0.6": "lam = 0.7"}, "algorithms[1].params.lam"),
+                             ({"episodes = 12": "episodes = 20"}, "episodes: stored 12, new 20")):
+        with pytest.raises(SpecError, match="holds results of a different spec") as info:
+            run_experiment(_spec(**change), folder, backend="serial", progress=False)
+        assert fragment in str(info.value) and "\n" not in str(info.value)
+    with pytest.raises(SpecError, match="different spec"):
+        run_experiment(_spec(sessions=4), folder, backend="serial", progress=False)
+    assert _snapshot(folder) == before
+
+
+def test_report_only_changes_resume_without_recomputing(serial_run, tmp_path):
+    folder = tmp_path / "retitled"
+    run_experiment(_spec(), folder, backend="serial", progress=False)
+    spec = _spec(**{'better = "lower"': 'better = "lower"\ntitle = "Renamed"'})
+    summary = run_experiment(spec, folder, backend="serial", progress=False)
+    assert (summary.units_computed, summary.units_resumed) == (0, 9)
+    assert read_spec(folder).title == "Renamed"
+
+
+def test_a_folder_with_foreign_files_is_refused(tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(SpecError, match="holds files that are not tlharl results"):
+        run_experiment(_spec(), tmp_path, backend="serial", progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+
+
+def test_bad_backend_address_and_workers_are_one_line_config_errors(tmp_path):
+    with pytest.raises(ConfigError, match="backend must be one of serial, processes, ray"):
+        run_experiment(_spec(), tmp_path / "x", backend="threads")
+    with pytest.raises(ConfigError, match="--address applies only to --backend ray"):
+        run_experiment(_spec(), tmp_path / "x", backend="serial", address="127.0.0.1:1")
+    with pytest.raises(ConfigError, match="workers must be an integer >= 1"):
+        run_experiment(_spec(), tmp_path / "x", backend="serial", workers=0)
+    assert not (tmp_path / "x").exists()
+
+
+def test_an_unreachable_ray_address_fails_fast_with_one_line(tmp_path):
+    pytest.importorskip("ray")
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    t0 = time.monotonic()
+    with pytest.raises(ConfigError, match=f"cannot reach the Ray cluster at 127.0.0.1:{port}"):
+        run_experiment(_spec(), tmp_path / "r", backend="ray", address=f"127.0.0.1:{port}",
+                       progress=False)
+    assert time.monotonic() - t0 < 30
+    with pytest.raises(ConfigError, match="--address must be HOST:PORT"):
+        run_experiment(_spec(), tmp_path / "r", backend="ray", address="nowhere", progress=False)
+
+
+def test_environment_errors_are_spec_errors():
+    with pytest.raises(SpecError, match="unknown option\\(s\\) widht; accepted: width"):
+        make_kernel(EnvSpec("tlharl/GridWorld-v0", {"widht": 3}))
+    with pytest.raises(SpecError, match="width must be an integer in \\[2, 1000\\]"):
+        make_kernel(EnvSpec("tlharl/GridWorld-v0", {"width": 1}))
+
+
+# --------------------------------------------------------------------------- providers
+
+
+def test_value_iteration_heuristic_points_along_shortest_paths():
+    """On a deterministic grid, every suggestion must step one cell closer to the goal."""
+    kernel = grid_kernel(width=5, height=4, start=None)
+    table = providers.compute_suggestions("model-value-iteration", kernel,
+                                          {"episodes": 300, "gamma": 0.9}, 5, Path("/tmp"))
+    moves = {0: (0, 1), 1: (1, 0), 2: (0, -1), 3: (-1, 0)}
+    goal = (4, 3)
+    checked = 0
+    for s, a in enumerate(table):
+        x, y = s % 5, s // 5
+        if (x, y) == goal or a < 0:
+            continue
+        dx, dy = moves[int(a)]
+        nx, ny = min(max(x + dx, 0), 4), min(max(y + dy, 0), 3)
+        assert abs(goal[0] - nx) + abs(goal[1] - ny) == abs(goal[0] - x) + abs(goal[1] - y) - 1
+        checked += 1
+    assert checked >= 15  # random starts reach (nearly) every cell
+    assert table[3 * 5 + 4] == -1  # the goal is absorbing: never left, no suggestion
+
+
+def test_provider_registry(tmp_path):
+    kernel = grid_kernel(width=3, height=3)
+    with pytest.raises(SpecError, match="provider 'nope' is not registered; registered: "):
+        providers.get_provider("nope")
+    providers.register_provider("test-lazy", "numpy:zeros")
+    providers.register_provider("test-first", lambda k, o, s, w: np.zeros(k.n_states, np.int64))
+    providers.register_provider("test-bad", lambda k, o, s, w: np.zeros(2, np.int64))
+    providers.register_provider("test-missing", "tlharl.nowhere:fn")
+    try:
+        assert providers.get_provider("test-lazy") is np.zeros
+        with pytest.raises(ConfigError, match="already registered"):
+            providers.register_provider("test-first", np.ones)
+        table = providers.compute_suggestions("test-first", kernel, {}, 0, tmp_path / "w")
+        assert table.dtype == np.int64 and not table.flags.writeable and (tmp_path / "w").is_dir()
+        with pytest.raises(TypeError, match="expected an integer array of shape \\(9,\\)"):
+            providers.compute_suggestions("test-bad", kernel, {}, 0, tmp_path)
+        with pytest.raises(SpecError, match=r"'test-missing' .* is not available"):
+            providers.get_provider("test-missing")
+        with pytest.raises(SpecError, match="model-value-iteration: unknown option"):
+            providers.compute_suggestions("model-value-iteration", kernel, {"epochs": 3}, 0,
+                                          tmp_path)
+    finally:
+        for name in ("test-lazy", "test-first", "test-bad", "test-missing"):
+            providers.unregister_provider(name)
+
+
+def test_equal_heuristic_sources_share_one_table(tmp_path):
+    spec = _spec(**{'name = "Q"\nalgo = "q"': 'name = "Q"\nalgo = "haql"\n'
+                    'provider = "model-value-iteration"\nprovider_options = { episodes = 40 }'})
+    run_experiment(spec.with_scale(sessions=1), tmp_path / "h", backend="serial", progress=False)
+    assert len(list((tmp_path / "h" / "heuristics").glob("*.npy"))) == 1
+    assert pq.read_table(tmp_path / "h" / "results.parquet").num_rows == 3 * 12

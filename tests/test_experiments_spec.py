@@ -1,0 +1,267 @@
+"""Experiment specs: validation with clean one-line errors, canonical forms, presets."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tlharl.errors import SpecError
+from tlharl.experiments.presets import PAPER_PRESETS, get_preset, preset_names, resolve_experiment
+from tlharl.experiments.reproduce import check_claims, reproduce, resolve_specs
+from tlharl.experiments.spec import ExperimentSpec, load_spec, loads_spec
+from tlharl.experiments.toml_writer import dumps
+
+GOOD = """
+name = "grid-test"
+sessions = 4
+episodes = 10
+seed = 3
+metric = "steps"
+better = "lower"
+comparisons = [["HAQL", "Q"]]
+
+[quick]
+sessions = 2
+
+[env]
+id = "tlharl/GridWorld-v0"
+options = { width = 4, height = 4 }
+
+[learner]
+alpha = 0.2
+lam = 0.5
+eta = 0.5
+
+[[algorithms]]
+name = "Q"
+algo = "q"
+
+[[algorithms]]
+name = "Q(λ)"
+algo = "qlambda"
+params = { lam = 0.3 }
+
+[[algorithms]]
+name = "HAQL"
+algo = "haql"
+provider = "model-value-iteration"
+provider_options = { episodes = 20 }
+
+[[claims]]
+a = "HAQL"
+b = "Q"
+kind = "better_from"
+paper_episode = 5
+"""
+
+
+def _spec(text: str = GOOD) -> ExperimentSpec:
+    return loads_spec(text, source="test.toml")
+
+
+def test_good_spec_fields_and_defaults_merge():
+    spec = _spec()
+    assert spec.algorithm_names == ("Q", "Q(λ)", "HAQL")
+    q, ql, haql = spec.algorithms
+    # [learner] defaults reach every algorithm they apply to, and only those.
+    assert q.params["alpha"] == ql.params["alpha"] == haql.params["alpha"] == 0.2
+    assert "lam" not in q.params and "eta" not in q.params and "eta" not in ql.params
+    assert ql.params["lam"] == 0.3  # the algorithm's own value wins over [learner]
+    assert haql.params["eta"] == 0.5 and "lam" not in haql.params
+    assert q.provider is None and haql.provider == "model-value-iteration"
+    assert spec.quick.sessions == 2 and spec.quick.episodes == 10  # episodes defaults to full
+    assert spec.comparisons == (("HAQL", "Q"),)
+    assert haql.learner_config().algo == "haql"
+
+
+def test_canonical_forms_round_trip():
+    spec = _spec()
+    assert ExperimentSpec.from_dict(spec.to_dict()) == spec
+    assert loads_spec(spec.to_toml()) == spec
+    assert ExperimentSpec.from_dict(json.loads(spec.to_json())) == spec
+
+
+def test_two_spellings_of_one_experiment_have_one_digest():
+    explicit = GOOD.replace("[learner]\nalpha = 0.2\nlam = 0.5\neta = 0.5\n", "").replace(
+        'name = "Q"\nalgo = "q"\n', 'name = "Q"\nalgo = "q"\nparams = { alpha = 0.2 }\n'
+    ).replace("params = { lam = 0.3 }", "params = { lam = 0.3, alpha = 0.2 }").replace(
+        "provider_options = { episodes = 20 }",
+        "provider_options = { episodes = 20 }\nparams = { alpha = 0.2, eta = 0.5 }",
+    )
+    assert _spec(explicit).to_dict() == _spec().to_dict()
+    assert _spec(explicit).digest() == _spec().digest()
+    # A float written as an integer is the same parameter.
+    assert _spec(GOOD.replace("alpha = 0.2", "alpha = 1")).algorithms[0].params["alpha"] == 1.0
+    # Report-only fields change the spec but not its run identity; the seed changes both.
+    retitled = _spec(GOOD.replace('seed = 3', 'seed = 3\ntitle = "other"'))
+    assert retitled != _spec() and retitled.digest() == _spec().digest()
+    assert _spec(GOOD.replace("seed = 3", "seed = 4")).digest() != _spec().digest()
+
+
+BAD = [
+    # (replace this, with this, a fragment the message must contain)
+    ("sessions = 4", "sessions = 4 x", "not valid TOML"),
+    ("seed = 3", "seed = 3\nsesions = 5", "unknown key(s) 'sesions'"),
+    ("sessions = 4", 'sessions = "4"', "sessions: must be an integer >= 1, got string '4'"),
+    ("sessions = 4", "sessions = true", "sessions: must be an integer >= 1, got boolean true"),
+    ("sessions = 4", "sessions = 0", "sessions: must be an integer >= 1, got 0"),
+    ("episodes = 10", "episodes = -5", "episodes: must be an integer >= 1, got -5"),
+    ("seed = 3", "seed = -1", "seed: must be an integer >= 0"),
+    ("seed = 3", "seed = 3.5", "seed: must be an integer"),
+    ('algo = "q"', 'algo = "sarsa"', "must be one of q, qlambda, haql, haqlambda; got 'sarsa'"),
+    ("params = { lam = 0.3 }", "params = { lamda = 0.3 }", "unknown key(s) 'lamda'"),
+    ("params = { lam = 0.3 }", 'params = { lam = "high" }', "lam: must be a number"),
+    ("params = { lam = 0.3 }", "params = { alpha = 2.0 }", "alpha must be in (0, 1]"),
+    ('name = "Q"\nalgo = "q"', 'name = "Q"\nalgo = "q"\nparams = { lam = 0.5 }',
+     "params.lam: does not apply to algo 'q'"),
+    ('name = "Q"\nalgo = "q"', 'name = "Q"\nalgo = "q"\nprovider = "x"',
+     "algo 'q' uses no heuristic"),
+    ('provider = "model-value-iteration"\n', "", "algo 'haql' needs a heuristic"),
+    ('comparisons = [["HAQL", "Q"]]', 'comparisons = [["HAQL", "SARSA"]]',
+     "names algorithm 'SARSA', which is not in the spec; accepted: Q, Q(λ), HAQL"),
+    ('comparisons = [["HAQL", "Q"]]', 'comparisons = [["Q", "Q"]]', "compares 'Q' with itself"),
+    ('comparisons = [["HAQL", "Q"]]', 'comparisons = [["HAQL", "Q"], ["HAQL", "Q"]]',
+     "listed twice"),
+    ('comparisons = [["HAQL", "Q"]]', 'comparisons = ["HAQL"]', "must be a pair"),
+    ('name = "Q(λ)"', 'name = "Q"', "algorithm 'Q' is defined twice"),
+    ('metric = "steps"', 'metric = "reward"', "metric: must be one of steps, return"),
+    ('better = "lower"', 'better = "smaller"', "better: must be one of higher, lower"),
+    ("seed = 3", "seed = 3\nsignificance = 1.5", "significance: must be a number in (0, 0.5]"),
+    ("seed = 3", 'seed = 3\nsided = "left"', "sided: must be one of two, one"),
+    ('id = "tlharl/GridWorld-v0"', 'id = "CartPole-v1"',
+     "unknown environment 'CartPole-v1'; accepted:"),
+    ('name = "grid-test"', 'name = "../escape"', "name: must match"),
+    ("options = { width = 4, height = 4 }", "options = { when = 2020-01-01 }",
+     "values must be strings, numbers, booleans, arrays or tables, got date"),
+    ("[quick]\nsessions = 2", "[quick]\nsessions = 2\nepochs = 3",
+     "quick: unknown key(s) 'epochs'"),
+    ('[[claims]]\na = "HAQL"', '[claims]\na = "HAQL"', "claims: must be an array of tables"),
+]
+
+
+@pytest.mark.parametrize(("old", "new", "fragment"), BAD, ids=[b[2][:40] for b in BAD])
+def test_malformed_mistyped_and_contradictory_specs_give_one_line_errors(old, new, fragment):
+    assert old in GOOD
+    with pytest.raises(SpecError) as info:
+        _spec(GOOD.replace(old, new, 1))
+    message = str(info.value)
+    assert fragment in message
+    assert message.startswith("test.toml: ") and "\n" not in message
+
+
+def test_missing_required_keys_and_empty_algorithms():
+    with pytest.raises(SpecError, match="missing required key 'env'"):
+        ExperimentSpec.from_dict({"name": "x", "sessions": 1, "episodes": 1, "algorithms": []})
+    with pytest.raises(SpecError, match="algorithms: must be a non-empty array"):
+        ExperimentSpec.from_dict({"name": "x", "sessions": 1, "episodes": 1, "algorithms": [],
+                                  "env": {"id": "tlharl/GridWorld-v0"}})
+
+
+def test_load_spec_errors_name_the_file(tmp_path):
+    with pytest.raises(SpecError, match="cannot read the spec file"):
+        load_spec(tmp_path / "absent.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b"\xff\xfe")
+    with pytest.raises(SpecError, match="not UTF-8"):
+        load_spec(bad)
+    good = tmp_path / "good.toml"
+    good.write_text(GOOD, encoding="utf-8")
+    assert load_spec(good) == _spec()
+
+
+def test_with_scale_and_quick_scale():
+    spec = _spec()
+    scaled = spec.with_scale(sessions=7)
+    assert (scaled.sessions, scaled.episodes) == (7, 10)
+    assert scaled.algorithms == spec.algorithms
+    assert spec.quick_scale().sessions == 2
+    for bad in (0, -3, True, 2.5):
+        with pytest.raises(SpecError, match="sessions: must be an integer >= 1"):
+            spec.with_scale(sessions=bad)
+
+
+def test_claims_are_checked_against_the_report_claim_and_the_algorithms():
+    check_claims(_spec())
+    with pytest.raises(SpecError, match="names algorithm 'TLHAQL', which is not in the spec"):
+        check_claims(_spec(GOOD.replace('a = "HAQL"', 'a = "TLHAQL"')))
+    with pytest.raises(SpecError, match=r"claims\[0\].*accepted keys"):
+        check_claims(_spec(GOOD.replace('a = "HAQL"', 'a = "HAQL"\nepisode = 3')))
+    with pytest.raises(SpecError, match="claims\\[0\\]: claim kind must be one of"):
+        check_claims(_spec(GOOD.replace('kind = "better_from"', 'kind = "faster"')))
+
+
+def test_presets_load_and_the_paper_ones_come_first():
+    names = preset_names()
+    assert names[:3] == PAPER_PRESETS and "frozenlake-demo" in names
+    for name in names:
+        spec = get_preset(name)
+        assert spec.name == name and spec.quick is not None
+        assert spec.quick.sessions < spec.sessions or spec.quick.episodes < spec.episodes
+        check_claims(spec)
+        assert loads_spec(spec.to_toml()) == spec
+    paper = {n: get_preset(n) for n in PAPER_PRESETS}
+    assert paper["acrobot-humanoid"].episodes == 400 and paper["lambda-sweep"].episodes == 100
+    assert all(s.sessions == 30 and s.significance == 0.01 for s in paper.values())
+    with pytest.raises(SpecError, match="unknown experiment 'nope'; accepted: soccer-kilobot"):
+        resolve_experiment("nope")
+
+
+def test_resolve_specs_scales_and_refuses_duplicate_names(tmp_path):
+    specs = resolve_specs(["frozenlake-demo"], quick=True, episodes=7)
+    quick = get_preset("frozenlake-demo").quick
+    assert (specs[0].sessions, specs[0].episodes) == (quick.sessions, 7)
+    assert [s.name for s in resolve_specs()] == list(PAPER_PRESETS)
+    copy = tmp_path / "copy.toml"
+    copy.write_text(get_preset("frozenlake-demo").to_toml(), encoding="utf-8")
+    with pytest.raises(SpecError, match="both named 'frozenlake-demo'"):
+        resolve_specs(["frozenlake-demo", str(copy)])
+
+
+def test_reproduce_refuses_a_preset_whose_provider_is_not_registered(tmp_path):
+    from tlharl.experiments.providers import registered_providers
+
+    spec = get_preset("soccer-kilobot")
+    missing = [a.provider for a in spec.algorithms
+               if a.provider and a.provider not in registered_providers()]
+    if not missing:
+        pytest.skip("every provider of soccer-kilobot is registered now")
+    out = tmp_path / "out"
+    with pytest.raises(SpecError, match=f"heuristic provider '{missing[0]}' is not registered"):
+        reproduce(["frozenlake-demo", "soccer-kilobot"], out=out, quick=True, progress=False)
+    assert not out.exists()  # refused before anything ran, frozenlake-demo included
+
+
+# --------------------------------------------------------------------------- TOML writer
+
+_keys = st.text(st.characters(codec="utf-8", exclude_categories=("Cs",)), max_size=8)
+_scalars = (
+    st.booleans()
+    | st.integers(min_value=-(2**63), max_value=2**63 - 1)
+    | st.floats(allow_nan=False)
+    | st.text(st.characters(codec="utf-8", exclude_categories=("Cs",)), max_size=12)
+)
+_values = st.recursive(
+    _scalars,
+    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(_keys, inner, max_size=3),
+    max_leaves=8,
+)
+_documents = st.dictionaries(
+    _keys,
+    _values | st.lists(st.dictionaries(_keys, _values, max_size=3), min_size=1, max_size=2),
+    max_size=5,
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(_documents)
+def test_toml_writer_round_trips_through_tomllib(doc):
+    assert tomllib.loads(dumps(doc)) == doc
+
+
+def test_toml_writer_escapes_control_characters():
+    doc = {"s": 'a"b\\c\n\t\x00\x7f\u00e9', "inf": float("inf"), "neg": float("-inf")}
+    assert tomllib.loads(dumps(doc)) == doc
