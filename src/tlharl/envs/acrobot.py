@@ -91,14 +91,14 @@ def _angle_bin(theta, n):
     ``n/2`` on 0, so the two equilibria are bin centres, never bin edges.
     """
     w = 2.0 * np.pi / n
-    k = int(math.floor((theta + np.pi) / w + 0.5)) % n
+    k = math.floor((theta + np.pi) / w + 0.5) % n
     return k
 
 
 @njit(cache=True)
 def _velocity_bin(v, n, r):
     """Bin of a velocity: ``n`` equal bins over ``[-r, r]``; beyond it, the end bins."""
-    k = int(math.floor((v + r) * (n / (2.0 * r))))
+    k = math.floor((v + r) * (n / (2.0 * r)))
     if k < 0:
         return 0
     if k > n - 1:
@@ -182,9 +182,7 @@ class AcrobotDiscretiser:
     A plain class (no closures), so a kernel holding it stays picklable.
     """
 
-    def __init__(
-        self, bins: Sequence[int], velocity_range: Sequence[float]
-    ) -> None:
+    def __init__(self, bins: Sequence[int], velocity_range: Sequence[float]) -> None:
         self.bins = tuple(int(b) for b in bins)
         self.velocity_range = tuple(float(r) for r in velocity_range)
         self.n_states = int(np.prod(self.bins))
@@ -323,8 +321,8 @@ TASK_DEFAULTS: dict[str, dict[str, Any]] = {
         "start_noise": 0.1,
         "start_float32": True,
         "max_steps": 500,
-        "bins": (6, 6, 7, 7),
-        "velocity_range": None,  # the velocity limits
+        "bins": (10, 10, 9, 9),
+        "velocity_range": (2 * np.pi, 4 * np.pi),
     },
     "balance": {
         "dt": 0.05,
@@ -332,8 +330,8 @@ TASK_DEFAULTS: dict[str, dict[str, Any]] = {
         "start_noise": 0.0,
         "start_float32": False,
         "max_steps": 20_000,
-        "bins": (6, 6, 7, 7),
-        "velocity_range": None,
+        "bins": (10, 10, 9, 9),
+        "velocity_range": (2 * np.pi, 4 * np.pi),
     },
 }
 
@@ -389,6 +387,7 @@ def make_kernel(
     dt: float | None = None,
     substeps: int | None = None,
     dynamics: str = "book",
+    exact_gymnasium: bool | None = None,
     torques: Sequence[float] = (-1.0, 0.0, 1.0),
     start_noise: float | None = None,
     start_float32: bool | None = None,
@@ -423,6 +422,11 @@ def make_kernel(
         substeps: RK4 steps per action, >= 1. Default 1 (swing-up) or 4 (balance:
             the book's "an action every 4 steps", so one action lasts 0.2 s).
         dynamics: ``"book"`` or ``"nips"`` (drops the θ̇1² term, Sutton 1996).
+        exact_gymnasium: evaluate the equations with Gymnasium's floating-point
+            operations, bit for bit (default for swing-up), or with fewer
+            operations, about twice as fast and equal to within a few units
+            in the last place per step (default for balance); see
+            :func:`tlharl.envs.acrobot_dynamics.dsdt`.
         torques: the torque [N m] of each action; at least one non-zero, finite.
         start_noise: each start variable ~ ``U(-noise, noise)`` around hanging at
             rest, >= 0. Default 0.1 (swing-up, Gymnasium) or 0 (balance: the
@@ -441,9 +445,17 @@ def make_kernel(
         goal_reward: reward of the step that reaches the goal (0, as
             Gymnasium's terminal step: the return is then minus the number of
             steps before the goal).
-        bins: bins of ``(θ1, θ2, θ̇1, θ̇2)`` of the discretiser, each in [1, 1000].
+        bins: bins of ``(θ1, θ2, θ̇1, θ̇2)`` of the discretiser, each in [1, 1000];
+            default ``(10, 10, 9, 9)`` (8,100 states).
         velocity_range: ``(r1, r2)``: the velocity bins cover ``[-r, r]``; each
-            > 0; default the velocity limits.
+            > 0; default ``(2π, 4π)`` rad/s, half the velocity limits (faster
+            states fall in the end bins). With the paper's Q(λ) settings
+            (α 0.1, γ 0.9, ε 0.15, λ 0.3) this grid reaches the balance goal
+            in nearly every episode from the first ones, and the median
+            episode falls from about 700 to about 350 steps within 3,000
+            episodes; coarser grids (6·6·7·7) alias the hanging states so much
+            that a greedy policy with γ 0.99 can circle there for the whole
+            20,000 steps.
         max_steps: episode step limit, >= 1. Default 500 (swing-up, Gymnasium) or
             20,000 (balance, the paper).
 
@@ -456,9 +468,10 @@ def make_kernel(
     for the paper's Q(λ). The default region -- both links within 0.6 rad
     (34°) of the upright line, link 1 slower than 2 rad/s and the elbow
     slower than 4 rad/s -- is the state "up and nearly still" in which a
-    balancing controller (or a human-held pendulum) would take over, and it
-    is reached from rest by energy pumping within 20-40 s of simulated
-    time (tests/test_env_acrobot.py shows a controller doing it). The
+    balancing controller would take over. An energy-pumping controller
+    (bang-bang ``τ = sign((E_up − E) θ̇2)``) reaches it from rest in 80
+    actions (16 s), and uniformly random actions within a few thousand
+    (tests/test_env_acrobot.py), so a tabular learner meets it early. The
     episode ends there (the paper: "an episode ends at goal state").
     ``hold_steps`` > 1 asks for that many consecutive actions in the region;
     the default 1 reads the paper's goal as a state.
@@ -470,8 +483,10 @@ def make_kernel(
     substeps = defaults["substeps"] if substeps is None else substeps
     start_noise = defaults["start_noise"] if start_noise is None else start_noise
     start_float32 = defaults["start_float32"] if start_float32 is None else start_float32
+    exact_gymnasium = task == "swingup" if exact_gymnasium is None else exact_gymnasium
     max_steps = defaults["max_steps"] if max_steps is None else max_steps
     bins = defaults["bins"] if bins is None else bins
+    velocity_range = defaults["velocity_range"] if velocity_range is None else velocity_range
 
     l1 = _positive("l1", l1)
     l2 = _positive("l2", l2)
@@ -496,10 +511,14 @@ def make_kernel(
     if not 1 <= len(torque_values) <= 64:
         raise ConfigError(f"torques must have 1 to 64 entries, got {len(torque_values)}")
     if all(t == 0.0 for t in torque_values):
-        raise ConfigError("torques must hold a non-zero torque, or no goal can be reached from rest")
+        raise ConfigError(
+            "torques must hold a non-zero torque, or no goal can be reached from rest"
+        )
     start_noise = _number("start_noise", start_noise)
     if start_noise < 0.0:
         raise ConfigError(f"start_noise must be >= 0, got {start_noise}")
+    if not isinstance(exact_gymnasium, bool | np.bool_):
+        raise ConfigError(f"exact_gymnasium must be True or False, got {exact_gymnasium!r}")
     if not isinstance(start_float32, bool | np.bool_):
         raise ConfigError(f"start_float32 must be True or False, got {start_float32!r}")
     max_steps = _integer("max_steps", max_steps, 1, 10**9)
@@ -525,8 +544,6 @@ def make_kernel(
 
     bin_counts = _sequence("bins", bins, 4)
     bin_counts = tuple(_integer("bins", b, 1, 1000) for b in bin_counts)
-    if velocity_range is None:
-        velocity_range = (max_vel1, max_vel2)
     vel_range = tuple(
         _positive("velocity_range", r) for r in _sequence("velocity_range", velocity_range, 2)
     )
@@ -560,6 +577,8 @@ def make_kernel(
     params[P_BINS_TH1], params[P_BINS_TH2], params[P_BINS_DTH1], params[P_BINS_DTH2] = bin_counts
     params[P_RANGE_DTH1], params[P_RANGE_DTH2] = vel_range
     params[dyn.P_SQUARE] = 2.0
+    params[dyn.P_EXACT] = 1.0 if exact_gymnasium else 0.0
+    dyn.set_derived_constants(params)
     params[dyn.P_N_TORQUES] = len(torque_values)
     params[P_TORQUES:] = torque_values
 

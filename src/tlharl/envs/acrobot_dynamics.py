@@ -69,7 +69,23 @@ P_RANGE_DTH2 = 30
 P_N_TORQUES = 31
 # Always 2.0: the exponent of the squares in the equations of motion (see dsdt).
 P_SQUARE = 32
-P_TORQUES = 33  # P_TORQUES .. P_TORQUES + n - 1: the torque of each action [N m]
+# 1: Gymnasium's arithmetic, bit for bit; 0: the same equations, fewer operations.
+P_EXACT = 33
+# Constant sub-expressions of the equations of motion (set by set_derived_constants).
+P_K = 34
+K_M1LC1SQ = 0  # m1 lc1²
+K_L1SQ_LC2SQ = 1  # l1² + lc2²
+K_2L1LC2 = 2  # 2 l1 lc2
+K_LC2SQ = 3  # lc2²
+K_L1LC2 = 4  # l1 lc2
+K_M2LC2G = 5  # m2 lc2 g
+K_NEG_M2L1LC2 = 6  # −m2 l1 lc2
+K_2M2L1LC2 = 7  # 2 m2 l1 lc2
+K_GRAV1 = 8  # (m1 lc1 + m2 l1) g
+K_M2L1LC2 = 9  # m2 l1 lc2
+K_M2LC2SQ_I2 = 10  # m2 lc2² + I2
+N_K = 11
+P_TORQUES = P_K + N_K  # P_TORQUES .. P_TORQUES + n - 1: the torque of each action [N m]
 
 # Layout of the state vector (float64).
 S_TH1 = 0
@@ -80,7 +96,7 @@ S_HOLD = 4  # balance: how many consecutive actions have ended in the goal regio
 STATE_SIZE = 5
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wrap(x, m, big_m):
     """Gymnasium's ``wrap``: shift ``x`` by whole periods into ``[m, M]``."""
     diff = big_m - m
@@ -91,59 +107,108 @@ def wrap(x, m, big_m):
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bound(x, m, big_m):
     """Gymnasium's ``bound``: ``min(max(x, m), M)``."""
     return min(max(x, m), big_m)
 
 
-@njit(cache=True)
+def set_derived_constants(params: np.ndarray) -> None:
+    """Fill ``params[P_K:P_K + N_K]`` from the physical constants, in place.
+
+    Each constant is evaluated in Python with exactly the expression (and
+    order of operations) of Gymnasium's ``_dsdt``, whose constants are
+    Python floats too, so the products are the same doubles.
+    """
+    m1 = float(params[P_M1])
+    m2 = float(params[P_M2])
+    l1 = float(params[P_L1])
+    lc1 = float(params[P_LC1])
+    lc2 = float(params[P_LC2])
+    i2 = float(params[P_I2])
+    g = float(params[P_G])
+    k = params[P_K : P_K + N_K]
+    k[K_M1LC1SQ] = m1 * lc1**2
+    k[K_L1SQ_LC2SQ] = l1**2 + lc2**2
+    k[K_2L1LC2] = 2 * l1 * lc2
+    k[K_LC2SQ] = lc2**2
+    k[K_L1LC2] = l1 * lc2
+    k[K_M2LC2G] = m2 * lc2 * g
+    k[K_NEG_M2L1LC2] = -m2 * l1 * lc2
+    k[K_2M2L1LC2] = 2 * m2 * l1 * lc2
+    k[K_GRAV1] = (m1 * lc1 + m2 * l1) * g
+    k[K_M2L1LC2] = m2 * l1 * lc2
+    k[K_M2LC2SQ_I2] = m2 * lc2**2 + i2
+
+
+@njit(cache=True, error_model="numpy")
 def dsdt(params, theta1, theta2, dtheta1, dtheta2, a):
     """Time derivative of (θ1, θ2, θ̇1, θ̇2) under torque ``a`` (the equations above).
 
-    Squares are ``pow(x, 2)`` with the exponent read from ``params[P_SQUARE]``:
-    Python's and NumPy's ``x**2`` call the C library's ``pow``, which differs
-    from ``x * x`` in the last bit for about one input in a thousand, and a
-    compile-time exponent would let the compiler turn ``pow`` into ``x * x``.
-    ``cos θ2`` and ``sin θ2`` are computed once (the same values Gymnasium
-    computes twice and three times).
+    With ``params[P_EXACT] == 1`` (Gymnasium's arithmetic) squares are
+    ``pow(x, 2)`` with the exponent read from ``params[P_SQUARE]``: Python's
+    and NumPy's ``x**2`` call the C library's ``pow``, which differs from
+    ``x * x`` in the last bit for about one input in a thousand (and a
+    compile-time exponent would let the compiler turn ``pow`` into ``x * x``);
+    ``cos(θ1 − π/2)`` and ``cos(θ1 + θ2 − π/2)`` are computed as written.
+    Otherwise squares are products, ``cos(x − π/2)`` is ``sin x`` from the
+    angle-sum formula, and ``1/d1`` is computed once: the same equations to
+    within a few units of the last place per step, about twice as fast.
+    ``cos θ2`` and ``sin θ2`` are computed once in both (Gymnasium computes
+    the same values two and three times).
     """
-    m1 = params[P_M1]
     m2 = params[P_M2]
-    l1 = params[P_L1]
-    lc1 = params[P_LC1]
-    lc2 = params[P_LC2]
     i1 = params[P_I1]
     i2 = params[P_I2]
-    g = params[P_G]
-    two = params[P_SQUARE]
-    pi = np.pi
+    k = P_K
     c2 = math.cos(theta2)
     s2 = math.sin(theta2)
-    d1 = (
-        m1 * math.pow(lc1, two)
-        + m2 * (math.pow(l1, two) + math.pow(lc2, two) + 2 * l1 * lc2 * c2)
-        + i1
-        + i2
-    )
-    d2 = m2 * (math.pow(lc2, two) + l1 * lc2 * c2) + i2
-    phi2 = m2 * lc2 * g * math.cos(theta1 + theta2 - pi / 2.0)
+    if params[P_EXACT] != 0.0:
+        pi = np.pi
+        two = params[P_SQUARE]
+        d1 = params[k + K_M1LC1SQ] + m2 * (params[k + K_L1SQ_LC2SQ] + params[k + K_2L1LC2] * c2)
+        d1 = d1 + i1 + i2
+        d2 = m2 * (params[k + K_LC2SQ] + params[k + K_L1LC2] * c2) + i2
+        phi2 = params[k + K_M2LC2G] * math.cos(theta1 + theta2 - pi / 2.0)
+        phi1 = (
+            params[k + K_NEG_M2L1LC2] * math.pow(dtheta2, two) * s2
+            - params[k + K_2M2L1LC2] * dtheta2 * dtheta1 * s2
+            + params[k + K_GRAV1] * math.cos(theta1 - pi / 2)
+            + phi2
+        )
+        den = params[k + K_M2LC2SQ_I2] - math.pow(d2, two) / d1
+        if params[P_BOOK] == 0.0:
+            ddtheta2 = (a + d2 / d1 * phi1 - phi2) / den
+        else:
+            ddtheta2 = (
+                a + d2 / d1 * phi1 - params[k + K_M2L1LC2] * math.pow(dtheta1, two) * s2 - phi2
+            ) / den
+        ddtheta1 = -(d2 * ddtheta2 + phi1) / d1
+        return dtheta1, dtheta2, ddtheta1, ddtheta2
+    s1 = math.sin(theta1)
+    c1 = math.cos(theta1)
+    s12 = s1 * c2 + c1 * s2  # sin(θ1 + θ2) = cos(θ1 + θ2 − π/2)
+    d1 = params[k + K_M1LC1SQ] + m2 * (params[k + K_L1SQ_LC2SQ] + params[k + K_2L1LC2] * c2)
+    d1 = d1 + i1 + i2
+    inv_d1 = 1.0 / d1
+    d2 = m2 * (params[k + K_LC2SQ] + params[k + K_L1LC2] * c2) + i2
+    phi2 = params[k + K_M2LC2G] * s12
     phi1 = (
-        -m2 * l1 * lc2 * math.pow(dtheta2, two) * s2
-        - 2 * m2 * l1 * lc2 * dtheta2 * dtheta1 * s2
-        + (m1 * lc1 + m2 * l1) * g * math.cos(theta1 - pi / 2)
+        params[k + K_NEG_M2L1LC2] * (dtheta2 * dtheta2) * s2
+        - params[k + K_2M2L1LC2] * dtheta2 * dtheta1 * s2
+        + params[k + K_GRAV1] * s1
         + phi2
     )
-    den = m2 * math.pow(lc2, two) + i2 - math.pow(d2, two) / d1
-    if params[P_BOOK] == 0.0:
-        ddtheta2 = (a + d2 / d1 * phi1 - phi2) / den
-    else:
-        ddtheta2 = (a + d2 / d1 * phi1 - m2 * l1 * lc2 * math.pow(dtheta1, two) * s2 - phi2) / den
-    ddtheta1 = -(d2 * ddtheta2 + phi1) / d1
+    den = params[k + K_M2LC2SQ_I2] - d2 * d2 * inv_d1
+    num = a + d2 * inv_d1 * phi1 - phi2
+    if params[P_BOOK] != 0.0:
+        num -= params[k + K_M2L1LC2] * (dtheta1 * dtheta1) * s2
+    ddtheta2 = num / den
+    ddtheta1 = -(d2 * ddtheta2 + phi1) * inv_d1
     return dtheta1, dtheta2, ddtheta1, ddtheta2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rk4_step(params, state, torque, dt):
     """One classical Runge–Kutta step of length ``dt`` on ``state[0:4]``, in place.
 
@@ -171,7 +236,7 @@ def rk4_step(params, state, torque, dt):
     state[3] = y3 + h * (a3 + 2 * b3 + 2 * c3 + e3)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance(params, state, torque):
     """Apply ``torque`` for one action: ``substeps`` RK4 steps of ``dt``.
 
@@ -199,7 +264,7 @@ def advance(params, state, torque):
     state[3] = bound(state[3], -v2, v2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def total_energy(params, theta1, theta2, dtheta1, dtheta2):
     """Kinetic plus potential energy [J], potential zero at the pivot's height.
 
@@ -220,14 +285,16 @@ def total_energy(params, theta1, theta2, dtheta1, dtheta2):
     d11 = m1 * lc1 * lc1 + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * c2) + i1 + i2
     d12 = m2 * (lc2 * lc2 + l1 * lc2 * c2) + i2
     d22 = m2 * lc2 * lc2 + i2
-    kinetic = 0.5 * d11 * dtheta1 * dtheta1 + d12 * dtheta1 * dtheta2 + 0.5 * d22 * dtheta2 * dtheta2
+    kinetic = (
+        0.5 * d11 * dtheta1 * dtheta1 + d12 * dtheta1 * dtheta2 + 0.5 * d22 * dtheta2 * dtheta2
+    )
     potential = -(m1 * lc1 + m2 * l1) * g * math.cos(theta1) - m2 * lc2 * g * math.cos(
         theta1 + theta2
     )
     return kinetic + potential
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tip_height(params, theta1, theta2):
     """Height of the free end of link 2 above the pivot [m]: ``−l1 cos θ1 − l2 cos(θ1 + θ2)``."""
     return -params[P_L1] * math.cos(theta1) - params[P_L2] * math.cos(theta2 + theta1)
