@@ -263,10 +263,10 @@ def simulate_cycle(params, state, action, cmd, rng):
     ps = params[P_PLAYER_SIZE]
     factor = params[P_COLLISION_FACTOR]
     for j in range(n):
-        collide(state, S_BALL, player_base(j), params[P_BALL_SIZE], ps, factor)
-    for j in range(n):
         for k in range(j + 1, n):
             collide(state, player_base(j), player_base(k), ps, ps, factor)
+    for j in range(n):
+        collide(state, S_BALL, player_base(j), params[P_BALL_SIZE], ps, factor)
     side = crossed_goal_line(bx0, by0, state[S_BALL], state[S_BALL + 1], params)
     if side > 0:
         events |= _GOAL_FOR
@@ -441,9 +441,9 @@ class SoccerConfig:
     hold_dist: float = 0.6
     dribble_radius: float = 5.0
     dribble_speed: float = 0.7
-    pass_end_speed: float = 0.8
+    pass_end_speed: float = 1.5
     pass_target: str = "best"
-    support_ahead: float = 8.0
+    support_ahead: float = 12.0
     support_spacing: float = 15.0
     goalie_guard: float = 2.0
     turn_threshold: float = 20.0
@@ -452,10 +452,10 @@ class SoccerConfig:
     space_pass_dist: float = 15.0
     lock_cycles: int = 10
     # start of an episode
-    start_x: tuple[float, float] = (-10.0, 25.0)
+    start_x: tuple[float, float] = (10.0, 30.0)
     start_y: float = 20.0
     mate_start_radius: float = 15.0
-    opponent_start: tuple[float, float] = (5.0, 15.0)
+    opponent_start: tuple[float, float] = (10.0, 25.0)
     # discretisation (inner bin edges, metres)
     ball_bins: tuple[float, ...] = (0.62, 0.85)
     opponent_bins: tuple[float, ...] = (2.0, 4.0, 7.0, 12.0)

@@ -257,7 +257,10 @@ def kickable_distance(params):
 
 @njit(cache=True)
 def kick_rate(dir_diff, dist_ball, params):
-    """kick_power_rate · (1 − 0.25·dir/π − 0.25·dist/kickable_margin): acceleration per unit power."""
+    """Ball acceleration per unit kick power.
+
+    kick_power_rate · (1 − 0.25·dir/π − 0.25·dist/kickable_margin).
+    """
     return params[P_KICK_POWER_RATE] * (
         1.0 - 0.25 * dir_diff / math.pi - 0.25 * dist_ball / params[P_KICKABLE_MARGIN]
     )
