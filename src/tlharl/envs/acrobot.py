@@ -83,7 +83,7 @@ FEATURE_NAMES = ("theta1 [rad]", "theta2 [rad]", "dtheta1 [rad/s]", "dtheta2 [ra
 # ----------------------------------------------------------------------------- discretiser
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _angle_bin(theta, n):
     """Bin of an angle on the circle: ``n`` bins of width ``2π/n`` centred at ``-π + k 2π/n``.
 
@@ -95,7 +95,7 @@ def _angle_bin(theta, n):
     return k
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _velocity_bin(v, n, r):
     """Bin of a velocity: ``n`` equal bins over ``[-r, r]``; beyond it, the end bins."""
     k = math.floor((v + r) * (n / (2.0 * r)))
@@ -106,7 +106,7 @@ def _velocity_bin(v, n, r):
     return k
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bin_index(th1, th2, dth1, dth2, n1, n2, n3, n4, r3, r4):
     """The discrete state of ``(θ1, θ2, θ̇1, θ̇2)``: ``((k1 n2 + k2) n3 + k3) n4 + k4``."""
     k1 = _angle_bin(th1, n1)
@@ -116,7 +116,7 @@ def bin_index(th1, th2, dth1, dth2, n1, n2, n3, n4, r3, r4):
     return ((k1 * n2 + k2) * n3 + k3) * n4 + k4
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def obs_bin_index(obs, n1, n2, n3, n4, r3, r4):
     """The discrete state of an observation: a 4-vector state or a 6-vector cos/sin observation.
 
@@ -130,7 +130,7 @@ def obs_bin_index(obs, n1, n2, n3, n4, r3, r4):
     return bin_index(obs[0], obs[1], obs[2], obs[3], n1, n2, n3, n4, r3, r4)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def observe(params, state, out):
     """Write the face's observation of ``state`` into ``out`` (length 6 or 4).
 
@@ -152,7 +152,7 @@ def observe(params, state, out):
         out[3] = state[S_DTH2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _discrete_obs(params, state):
     n = 6 if params[P_TASK] == TASK_SWINGUP else 4
     obs = np.empty(n, dtype=np.float64)
@@ -243,7 +243,7 @@ class AcrobotFeatures:
 # ----------------------------------------------------------------------------- kernel
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def acrobot_reset(params, state, rng):
     """Start hanging at rest, each of ``(θ1, θ2, θ̇1, θ̇2)`` ~ ``U(-noise, noise)``.
 
@@ -260,7 +260,7 @@ def acrobot_reset(params, state, rng):
     return _discrete_obs(params, state)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def in_goal_region(params, state):
     """Balance: is the state within the tolerances of the upright rest ``(±π, 0, 0, 0)``?"""
     return (
@@ -271,7 +271,7 @@ def in_goal_region(params, state):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def acrobot_step(params, state, action, rng):
     """Apply action ``action`` (torque ``torques[action]``) for one control period.
 
