@@ -484,3 +484,37 @@ class HumanoidMujoco:
         target = math.radians(float(q_deg[joint]) + direction)
         lo, hi = self._range[joint]
         return bool(target < lo - _EPS or target > hi + _EPS)
+
+    # --- the gantry ---------------------------------------------------------------------------
+
+    def hold(self, on: bool = True) -> None:
+        """Switch the gantry (the MJCF's inactive weld ``gantry``) that holds the foot flat.
+
+        Raises:
+            FileFormatError: the model has no equality named ``gantry``.
+        """
+        eq = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_EQUALITY, "gantry")
+        if eq < 0:
+            raise FileFormatError("humanoid MJCF: no equality named 'gantry' to hold the robot")
+        self.data.eq_active[eq] = bool(on)
+
+    def settle(self, q_deg, seconds: float = 0.5, root_damping=(500.0, 500.0, 50.0)) -> None:
+        """Stand the robot at ``q_deg`` the way a harness lowers it onto the floor.
+
+        The posture is placed kinematically (:meth:`set_posture`), then the
+        foot's planar root is heavily damped (N s/m, N s/m, N m s/rad) for
+        ``seconds`` while the servos take the load and the sole's contacts
+        build up their static forces; the damping is then removed. Starting
+        a free robot directly from the kinematic posture would instead drop
+        it onto the floor with unloaded servos: a transient that tips the
+        foot well inside the static support.
+        """
+        self.set_posture(q_deg)
+        m = self.model
+        dofs = [m.jnt_dofadr[m.joint(n).id] for n in ROOT_JOINTS]
+        saved = m.dof_damping[dofs].copy()
+        try:
+            m.dof_damping[dofs] = np.asarray(root_damping, dtype=np.float64)
+            self.simulate(seconds)
+        finally:
+            m.dof_damping[dofs] = saved

@@ -25,9 +25,15 @@
   66 mm feet 2 x 37 mm apart), centred under the ankle.
   Servos: position actuators, stall torque 2 x 3.7 N m (RX-28) as the force
   limit, kp 2000 N m/rad (torque saturates within 0.21 deg of the target, so
-  gravity sags a posture by at most ~0.12 deg), kv 20 N m s/rad, armature of
-  two RX-28 rotors through their 193:1 gears (~0.0075 kg m^2, unverified).
+  gravity sags a posture by at most ~0.12 deg), kv 30 N m s/rad (near critical
+  damping of the knee; with the foot held a 1 deg step settles to 0.05 deg in
+  under 0.09 s), armature of two RX-28 rotors through their 193:1 gears
+  (~0.0075 kg m^2, unverified).
   Inertias: uniform rods (leg links) and uniform boxes (torso, foot).
+  Contacts: only the robot against the floor; the sole's contact is stiffened
+  (solref 0.004) towards the hard floor the static tipping criterion assumes.
+  Equality "gantry" (inactive by default): holds the foot flat, as the
+  harness of a stabilisation experiment does.
 -->
 <mujoco model="tlharl_humanoid_sagittal">
   <compiler angle="degree" autolimits="true" inertiafromgeom="false"/>
@@ -36,7 +42,7 @@
   <default>
     <joint type="hinge" axis="0 1 0" armature="0.0075"/>
     <geom contype="1" conaffinity="0" condim="3" friction="1 0.005 0.0001" rgba="0.6 0.6 0.7 1"/>
-    <position kp="2000" kv="20" forcerange="-7.4 7.4" inheritrange="1"/>
+    <position kp="2000" kv="30" forcerange="-7.4 7.4" inheritrange="1"/>
   </default>
 
   <worldbody>
@@ -48,7 +54,7 @@
       <joint name="root_z" type="slide" axis="0 0 1" armature="0"/>
       <joint name="root_pitch" type="hinge" axis="0 1 0" armature="0"/>
       <inertial pos="0 0 0.026" mass="0.492" diaginertia="8.50e-4 4.89e-4 1.247e-3"/>
-      <geom name="sole" type="box" pos="0 0 0.003" size="0.052 0.07 0.003"/>
+      <geom name="sole" type="box" pos="0 0 0.003" size="0.052 0.07 0.003" solref="0.004 1"/>
       <body name="shank" pos="0 0 0.0335">
         <joint name="ankle" range="-20 20"/>
         <inertial pos="0 0 0.0465" mass="0.140" diaginertia="1.009e-4 1.009e-4 1.6e-5"/>
@@ -66,6 +72,11 @@
       </body>
     </body>
   </worldbody>
+
+  <equality>
+    <!-- the gantry: when active, holds the foot flat where it stands -->
+    <weld name="gantry" body1="foot" active="false" solref="0.004 1"/>
+  </equality>
 
   <actuator>
     <position name="hip" joint="hip"/>
