@@ -158,3 +158,17 @@ def test_wrong_case_base_still_converges_like_q_learning(source_case_base, q_lea
         assert same.pvalue > 0.01, name
         assert abs(late.mean() - q_late.mean()) < 0.03 * q_late.mean(), name
         assert np.all(runs[name]["goals"][:, -50:] == 1), name
+
+
+def test_tlhaq_lambda_beats_q_lambda_early(source_case_base):
+    """TLHAQ(λ) (Algorithm 4) against Q(λ), λ = 0.3 as in the paper's experiment 2."""
+    kw = dict(KW, lam=0.3)
+    base = run_sessions(TARGET, LearnerConfig(algo="qlambda", **kw), SESSIONS, 10, seed=5)
+    tl = run_transfer(
+        SOURCE, TARGET, Q_LEARNING, LearnerConfig(algo="haqlambda", **kw), None,
+        case_base=source_case_base, target_sessions=SESSIONS, target_episodes=10, seed=1,
+    )  # fmt: skip
+    a = first_episodes_steps(tl.target.metrics)
+    b = first_episodes_steps(base.metrics)
+    assert stats.ttest_ind(a, b, equal_var=False, alternative="less").pvalue < 0.01
+    assert a.mean() < 0.2 * b.mean()
