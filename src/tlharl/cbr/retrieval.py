@@ -27,7 +27,7 @@ from tlharl.errors import CaseBaseError, ConfigError
 #: From this many cases on, ``method="auto"`` uses the KD-tree.
 KDTREE_MIN_CASES = 256
 METHODS = ("auto", "brute", "kdtree")
-_CHUNK_ELEMENTS = 1 << 22  # queries x cases per brute-force chunk (32 MiB of float64)
+_CHUNK_ELEMENTS = 1 << 21  # queries x cases x features per brute-force chunk (16 MiB float64)
 
 
 class Retriever:
@@ -87,7 +87,7 @@ class Retriever:
     def _brute(self, x: np.ndarray) -> np.ndarray:
         pts = self._points
         out = np.empty(x.shape[0], dtype=np.int64)
-        step = max(1, _CHUNK_ELEMENTS // max(1, pts.shape[0]))
+        step = max(1, _CHUNK_ELEMENTS // (pts.shape[0] * pts.shape[1]))
         for lo in range(0, x.shape[0], step):
             q = x[lo : lo + step]
             diff = q[:, None, :] - pts[None, :, :]
