@@ -23,7 +23,7 @@ from tlharl.envs.soccer import (
     make_kernel,
     simulate_cycle,
 )
-from tlharl.envs.soccer_agents import HOLD, PASS, SHOOT, opponent_commands
+from tlharl.envs.soccer_agents import HOLD, PASS, SHOOT, interceptions, opponent_commands
 from tlharl.envs.soccer_physics import (
     P_DASH_ANGLE_STEP,
     P_DASH_POWER_RATE,
@@ -314,7 +314,7 @@ def test_opponent_command_is_a_kick_when_the_ball_is_kickable():
     s = _scenario(k, [(-45.0, 30.0, 0.0), (52.0, 0.0, 180.0), (0.0, 0.0, 0.0)],
                   ball=(0.7, 0.0, 0.0, 0.0), dec=-1)
     cmd = np.zeros((3, 3))
-    opponent_commands(k.params, s, cmd)
+    opponent_commands(k.params, s, interceptions(k.params, s), cmd)
     assert cmd[2, 0] == 3 and cmd[2, 1] == pytest.approx(100.0)  # full kick
     assert abs(abs(cmd[2, 2]) - 180.0) < 1.0  # backwards relative to its body: towards -x
     assert cmd[1, 0] in (0, 1, 2)  # the keeper does not kick from 50 m away

@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from tlharl.envs.soccer_physics import (
@@ -182,6 +183,19 @@ def intercept(params, state, i):
         if d - reach0 <= speed * max(0, t - turns):
             return t, bx, by
     return horizon, bx, by
+
+
+@njit(cache=True)
+def interceptions(params, state):
+    """Every player's :func:`intercept` as an ``(n_players, 3)`` array (cycles, x, y)."""
+    n = int(params[P_N_LEARNERS]) + int(params[P_N_OPPONENTS])
+    out = np.empty((n, 3))
+    for j in range(n):
+        t, x, y = intercept(params, state, j)
+        out[j, 0] = t
+        out[j, 1] = x
+        out[j, 2] = y
+    return out
 
 
 @njit(cache=True)
@@ -395,19 +409,18 @@ def support_point(params, state, slot, n_slots):
 
 
 @njit(cache=True)
-def learner_commands(params, state, dec_player, cmd):
-    """Commands of every learner except ``dec_player`` (the one deciding, or −1)."""
+def learner_commands(params, state, dec_player, icpt, cmd):
+    """Commands of every learner except ``dec_player`` (the one deciding, or −1);
+    ``icpt[j]`` is player j's (cycles, x, y) interception."""
     nl = int(params[P_N_LEARNERS])
-    receiver = int(state[S_RECEIVER])
     chaser = -1
     if dec_player < 0:
-        chaser = receiver
+        chaser = int(state[S_RECEIVER])
         if chaser < 0:
-            best_t = 1 << 30
+            best_t = 1e18
             for j in range(nl):
-                t, _, _ = intercept(params, state, j)
-                if t < best_t:
-                    best_t = t
+                if icpt[j, 0] < best_t:
+                    best_t = icpt[j, 0]
                     chaser = j
     n_slots = nl - 1 if (dec_player >= 0 or chaser >= 0) else nl
     slot = 0
@@ -415,8 +428,7 @@ def learner_commands(params, state, dec_player, cmd):
         if j == dec_player:
             continue
         if j == chaser:
-            _, ix, iy = intercept(params, state, j)
-            go_to(params, state, j, ix, iy, 0.0, cmd)
+            go_to(params, state, j, icpt[j, 1], icpt[j, 2], 0.0, cmd)
             continue
         sx, sy = support_point(params, state, slot, max(n_slots, 1))
         slot += 1
@@ -433,8 +445,9 @@ def kick_forward(params, state, i, cmd):
 
 
 @njit(cache=True)
-def opponent_commands(params, state, cmd):
-    """Commands of the opponent team ("kick the ball forward")."""
+def opponent_commands(params, state, icpt, cmd):
+    """Commands of the opponent team ("kick the ball forward"); ``icpt`` as for
+    :func:`learner_commands`."""
     nl = int(params[P_N_LEARNERS])
     n = nl + int(params[P_N_OPPONENTS])
     keeper = nl if params[P_GOALKEEPER] != 0.0 else -1
@@ -443,7 +456,8 @@ def opponent_commands(params, state, cmd):
         if ball_kickable(params, state, j):
             kick_forward(params, state, j, cmd)
             continue
-        _, ix, iy = intercept(params, state, j)
+        ix = icpt[j, 1]
+        iy = icpt[j, 2]
         if j != keeper:
             go_to(params, state, j, ix, iy, 0.0, cmd)
             continue
@@ -472,10 +486,11 @@ def all_commands(params, state, action, cmd):
     """Every player's command for this cycle; the learner on the ball (``S_DEC_PLAYER``,
     if any) executes ``action``."""
     n = int(params[P_N_LEARNERS]) + int(params[P_N_OPPONENTS])
+    icpt = interceptions(params, state)
     for j in range(n):
         cmd[j, 0] = CMD_NONE
     dec = int(state[S_DEC_PLAYER])
     if dec >= 0:
         decision_command(params, state, dec, action, cmd)
-    learner_commands(params, state, dec, cmd)
-    opponent_commands(params, state, cmd)
+    learner_commands(params, state, dec, icpt, cmd)
+    opponent_commands(params, state, icpt, cmd)
