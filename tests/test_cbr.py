@@ -343,3 +343,17 @@ def test_retriever_rejects_bad_queries_and_options():
         Retriever(cb, method="ball")
     assert Retriever(CaseBase(np.zeros((300, 1)), np.zeros(300, int), 1)).method == "kdtree"
     assert r.method == "brute"
+
+
+def test_brute_force_in_chunks_matches_kdtree(monkeypatch):
+    import tlharl.cbr.retrieval as retrieval
+
+    monkeypatch.setattr(retrieval, "_CHUNK_ELEMENTS", 50)  # 50 // (20 * 2) = 1 query per chunk
+    rng = np.random.default_rng(4)
+    cb = CaseBase(rng.integers(0, 3, size=(20, 2)), rng.integers(0, 2, 20), 2)
+    x = rng.integers(0, 3, size=(13, 2)) + 0.5 * rng.integers(0, 2, size=(13, 2))
+    ib, db = Retriever(cb, method="brute").nearest(x)
+    it, dt = Retriever(cb, method="kdtree").nearest(x)
+    np.testing.assert_array_equal(ib, it)
+    np.testing.assert_array_equal(ib, reference_nearest(cb.problems, x, np.ones(2)))
+    np.testing.assert_array_equal(db, dt)
