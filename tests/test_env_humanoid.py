@@ -371,7 +371,10 @@ def test_servos_settle_and_com_matches(robot, com):
     x = com[:, 0]
     margin = HALF_SOLE - np.abs(x)
     rng = np.random.default_rng(3)
-    standing = rng.choice(np.flatnonzero(margin >= 0.003), 12, replace=False)
+    near_edge = np.flatnonzero((margin >= 0.0015) & (margin < 0.003))
+    standing = np.concatenate(
+        [rng.choice(np.flatnonzero(margin >= 0.003), 8, replace=False), rng.choice(near_edge, 4)]
+    )
     for s in standing:
         q = np.array(decode(int(s)), dtype=float)
         robot.settle(q)
@@ -386,7 +389,10 @@ def test_fallen_postures_tip_over(robot, com):
     x = com[:, 0]
     margin = HALF_SOLE - np.abs(x)
     rng = np.random.default_rng(4)
-    for s in rng.choice(np.flatnonzero(margin <= -0.002), 10, replace=False):
+    near_edge = np.flatnonzero((margin < 0.0) & (margin > -0.001))
+    for s in np.concatenate(
+        [rng.choice(np.flatnonzero(margin < 0.0), 6), rng.choice(near_edge, 4)]
+    ):
         robot.settle(decode(int(s)), seconds=0.2)
         robot.simulate(1.5)
         tilt = robot.foot_pitch_deg()

@@ -11,6 +11,9 @@ foot pitch), so they are lumped into one sagittal leg of twice a leg's mass.
 * State: the commanded hip, knee and ankle angles in whole degrees, each in
   [-L, L] (L = 20, the paper's range): (2L+1)^3 = 68,921 states, indexed
   ``((hip + L)(2L+1) + knee + L)(2L+1) + ankle + L`` (:func:`encode`, :func:`decode`).
+  Zero is the straight stance; + tilts the segment above the joint forward
+  (x forward, pitch about +y). The paper's range is symmetric, so the model's
+  knee bends both ways (a real knee's zero would sit at a bent posture).
 * Actions (7, :data:`ACTION_NAMES`): 0 none, 1 hip +1°, 2 hip -1°, 3 knee +1°,
   4 knee -1°, 5 ankle +1°, 6 ankle -1°; :func:`action_index` maps
   (joint, direction +1/0/-1) to the index (the Acrobot torque +1/0/-1 maps
@@ -23,9 +26,12 @@ foot pitch), so they are lumped into one sagittal leg of twice a leg's mass.
   commanded further is refused (the posture does not change) and the step is
   flagged FLAG_EVENT.
 * Step limit: the paper's 120 s episodes at a control period of 0.1 s (10 Hz)
-  = 1,200 steps. 0.1 s is chosen because a 1° servo step of the MuJoCo model
-  settles in well under it (~0.08 s to 0.01°; tested), so each decision sees
-  a settled robot -- the premise of the quasi-static model below.
+  = 1,200 steps. 0.1 s because with the robot held (the gantry, below) a 1°
+  servo step of the MuJoCo model settles to within 0.05° of its final value
+  in under 0.09 s (tested), so each decision sees a settled robot -- the
+  premise of the quasi-static model below. (A *free-standing* robot rocks on
+  its foot for ~0.3 s after a fast 1° ankle step: the centre of pressure
+  swings by centimetres; the quasi-static model ignores that transient.)
 
 **Physics: what "upright" and "fall" mean.** Every posture is a static
 equilibrium held by the stiff position servos, so the outcome of a posture is
@@ -34,8 +40,12 @@ from the *same* lengths and masses: they are read from the compiled MuJoCo
 model, never copied):
 
 * *fallen*: the whole-body centre of mass (COM) projects outside the sole's
-  support interval [x_heel, x_toe] -- the static tipping criterion; MuJoCo
-  confirms that such postures tip the foot and standing ones do not (tested);
+  support interval [x_heel, x_toe] -- the static tipping criterion. MuJoCo
+  agrees physically: a robot lowered onto the floor at a posture
+  (:meth:`HumanoidMujoco.settle`) tips over when the COM is outside and
+  stands when it is more than 1 mm inside (measured on 60 postures per band;
+  within 1 mm -- 658 of the 68,921 postures -- the servos' gravity sag and
+  the contacts' compliance may tip it);
 * *upright*: the shank, thigh and torso each within ``upright_tol_deg`` of
   vertical (|ankle|, |ankle + knee|, |ankle + knee + hip|; default 2.5°, i.e.
   within 2° on the whole-degree lattice, which keeps every comparison away
