@@ -48,13 +48,21 @@ decisions resume when one of them has it), or ``max_cycles`` cycles
 (600 = one simulated minute, truncated).
 
 Start of an episode: the learning team's player 0 stands at a uniform point
-x ∈ ``start_x``, |y| ≤ ``start_y``, facing +x, with the ball ``hold_dist`` in
-front of it; its teammates within ``mate_start_radius`` of it (per axis);
-every opponent field player ``opponent_start`` metres from the ball at an
-angle within ±60° of +x (between the ball and the opponents' goal), facing
-the ball; the goalkeeper (if ``goalkeeper``, the opponents' first player) at
-its guard point. The learners have no goalkeeper: they attack, and with the
+x ∈ ``start_x`` (10–30 m: 22–42 m from the goal it attacks), |y| ≤ ``start_y``
+(20 m), facing +x, with the ball ``hold_dist`` (0.6 m) in front of it; its
+teammates within ``mate_start_radius`` (15 m, per axis) of it; every opponent
+field player ``opponent_start`` (10–25 m) from the ball at an angle within
+±60° of +x (between the ball and the opponents' goal), facing the ball; the
+goalkeeper (if ``goalkeeper``, the default: the opponents' first player) at its
+guard point. The learners have no goalkeeper: they attack, and with the
 default end on possession loss their own goal is never threatened.
+
+What there is to learn: shots score from within about 16 m of this
+goalkeeper and almost never from beyond 22 m (noise on), so the ball must be
+carried (hold = dribble when free) or passed forward first; Q-learning
+(α = 0.1, γ = 0.95, ε = 0.1) reaches about 14–17 % goals per episode within
+1,000–5,000 episodes against about 5 % for a uniform random choice of the
+three actions (``tests/test_env_soccer.py``).
 
 Not modelled (documented deviations from rcssserver): stamina (``effort`` is
 constant), goal-post collisions, the goalie's catch, offside, set plays, the
