@@ -26,7 +26,7 @@ def run(argv: list[str]) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     add_parser(sub)
     args = parser.parse_args(argv)
-    return args.func(args)
+    return args.handler(args)
 
 
 @pytest.fixture(scope="module")
@@ -181,3 +181,14 @@ def test_show_limit_and_many_features(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "... 26 more cases" in out
     assert (tmp_path / "p.svg").read_text().lstrip().startswith("<?xml")
+
+
+def test_main_command_turns_casebase_errors_into_one_line_exit_2(tmp_path, capsys):
+    from tlharl.cli import main
+
+    missing = tmp_path / "missing.npz"
+    code = main(["casebase", "build", str(missing), "--env", "tlharl/GridWorld-v0",
+                 "--cases", "3", "--out", str(tmp_path / "cb.json")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith("tlharl: error:")
+    assert not (tmp_path / "cb.json").exists()

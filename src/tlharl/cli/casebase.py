@@ -32,7 +32,7 @@ _PLOT_FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 
 
 def add_parser(subparsers: Any) -> None:
-    """Register ``casebase build`` and ``casebase show`` (handlers in ``func``)."""
+    """Register ``casebase build`` and ``casebase show`` (handlers in ``handler``)."""
     parser = subparsers.add_parser(
         "casebase",
         help="build a case base from a Q table, or show one",
@@ -60,7 +60,7 @@ def add_parser(subparsers: Any) -> None:
         help="environment constructor option (VALUE read as JSON, else as text); repeatable",
     )
     build.add_argument("--out", required=True, help="output file, .json or .npz")
-    build.set_defaults(func=run_build)
+    build.set_defaults(handler=run_build)
 
     show = sub.add_parser("show", help="print the cases as a table, optionally plot them")
     show.add_argument("case_base", metavar="CB.json", help="case base file (.json or .npz)")
@@ -68,7 +68,7 @@ def add_parser(subparsers: Any) -> None:
     show.add_argument(
         "--plot", default=None, metavar="FILE.png", help="draw the cases in problem space"
     )
-    show.set_defaults(func=run_show)
+    show.set_defaults(handler=run_show)
 
 
 # -- helpers ----------------------------------------------------------------------------------

@@ -1,6 +1,7 @@
 """Q-table files: ``.npz`` with array ``q`` (n_states, n_actions) float64 and JSON metadata.
 
-The file holds only plain arrays — ``q``, one ``metric_<name>`` array per
+The file holds only plain arrays — ``q``, ``q0`` (the initial value, so
+never-updated entries can be told apart), one ``metric_<name>`` array per
 per-episode metric, and ``meta``, a 0-d unicode array with a JSON object
 (environment, options, learner parameters, episodes, seed, library
 version) — so it loads with ``numpy.load(allow_pickle=False)`` and loading
@@ -26,6 +27,8 @@ def save_q(path: Path, q: np.ndarray, meta: dict[str, Any],
     """Write a Q-table file (the caller makes it atomic, see ``cli.options.write_atomically``)."""
     arrays = {"q": np.asarray(q, dtype=np.float64),
               "meta": np.array(json.dumps({"schema": SCHEMA, **meta}))}
+    if "config" in meta and "q0" in meta["config"]:
+        arrays["q0"] = np.float64(meta["config"]["q0"])  # the "visited" case-base strategy
     for name, values in (metrics or {}).items():
         arrays[f"metric_{name}"] = np.asarray(values)
     with open(path, "wb") as handle:
