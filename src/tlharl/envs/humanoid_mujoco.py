@@ -173,7 +173,8 @@ def apply_overrides(
 
     Lengths in metres, masses in kg. A leg length scales its segment's child
     origin, centre of mass and rod inertia together; a mass scales the
-    segment's inertia with it; ``foot_length`` is the sole box's sagittal
+    segment's inertia with it; ``ankle_height`` moves the ankle (and scales
+    the foot's COM height with it); ``foot_length`` is the sole box's sagittal
     length (centred where the MJCF centres it); ``joint_limit_deg`` sets the
     range [-L, L] of the hip, knee and ankle (and their servos' control range).
 
