@@ -135,15 +135,31 @@ _KILLED_RUN = textwrap.dedent("""
         write(self, *args, **kwargs)
         time.sleep(0.25)
     store.ResultStore.write_unit = slow_write
-    run_experiment(loads_spec(sys.stdin.read()), sys.argv[1], backend="serial", progress=False)
+    if __name__ == "__main__":
+        run_experiment(loads_spec(sys.stdin.read()), sys.argv[1], backend=sys.argv[2], workers=2,
+                       progress=False)
 """)
 
 
-def test_a_run_killed_mid_way_resumes_without_recomputing_and_equals_an_uninterrupted_one(
-    serial_run, tmp_path
-):
-    folder = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-c", _KILLED_RUN, str(folder)],
+def _group_members(pgid: int) -> list[int]:
+    """Live processes of a process group (Linux /proc)."""
+    members = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_bytes().rsplit(b")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid and fields[0] != b"Z":
+            members.append(int(stat.parent.name))
+    return members
+
+
+def _start_and_kill(folder: Path, backend: str, whole_group: bool) -> tuple[dict[str, int], int]:
+    """Start a run in a subprocess, SIGKILL it after 3 units.
+
+    Returns the finished units' mtimes and the process group of the run.
+    """
+    proc = subprocess.Popen([sys.executable, "-c", _KILLED_RUN, str(folder), backend],
                             stdin=subprocess.PIPE, start_new_session=True)
     proc.stdin.write(SPEC.format(sessions=3).encode())
     proc.stdin.close()
@@ -154,10 +170,20 @@ def test_a_run_killed_mid_way_resumes_without_recomputing_and_equals_an_uninterr
             break
         time.sleep(0.02)
     assert proc.poll() is None, "the run ended before it could be killed"
-    os.killpg(proc.pid, signal.SIGKILL)
+    if whole_group:
+        os.killpg(proc.pid, signal.SIGKILL)
+    else:
+        os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=10)
+    return {p.name: p.stat().st_mtime_ns for p in units.glob("*.parquet")}, proc.pid
 
-    written = {p.name: p.stat().st_mtime_ns for p in units.glob("*.parquet")}
+
+def test_a_run_killed_mid_way_resumes_without_recomputing_and_equals_an_uninterrupted_one(
+    serial_run, tmp_path
+):
+    folder = tmp_path / "killed"
+    written, _ = _start_and_kill(folder, "serial", whole_group=True)
+    units = folder / UNITS_DIR
     assert 3 <= len(written) < 9
     assert not (folder / "results.parquet").exists()
     summary = run_experiment(_spec(), folder, backend="serial", progress=False)
@@ -165,6 +191,19 @@ def test_a_run_killed_mid_way_resumes_without_recomputing_and_equals_an_uninterr
     assert summary.units_computed == 9 - len(written)
     for name, mtime in written.items():  # finished units were not recomputed
         assert (units / name).stat().st_mtime_ns == mtime
+    pd.testing.assert_frame_equal(read_results(folder), serial_run[2])
+
+
+def test_workers_of_a_killed_parent_exit_and_the_run_resumes(serial_run, tmp_path):
+    folder = tmp_path / "orphans"
+    written, group = _start_and_kill(folder, "processes", whole_group=False)
+    deadline = time.monotonic() + 15
+    while _group_members(group) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert _group_members(group) == [], "worker processes outlived their killed parent"
+    assert 3 <= len(written) < 9
+    summary = run_experiment(_spec(), folder, backend="serial", progress=False)
+    assert summary.units_resumed == len(written)
     pd.testing.assert_frame_equal(read_results(folder), serial_run[2])
 
 

@@ -26,6 +26,7 @@ import os
 import signal
 import socket
 import sys
+import threading
 import time
 import zlib
 from collections.abc import Iterator, Sequence
@@ -130,9 +131,35 @@ def run_unit(task: UnitTask) -> tuple[int, int, int, dict[str, np.ndarray]]:
     return task.algorithm_index, task.session, task.seed, dict(result.metrics)
 
 
-def _worker_init() -> None:
-    # Ctrl-C reaches the whole process group; only the parent handles it (and ends the workers).
+def _worker_init(parent_pid: int) -> None:
+    """Set up a pool worker: leave Ctrl-C to the parent, and exit when the parent is gone.
+
+    A parent killed with SIGKILL cannot stop its workers; each one polls for it and
+    exits instead of finishing (and then idling on) a unit nobody will collect.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:
+        while True:
+            time.sleep(1.0)
+            if not _alive(parent_pid):
+                os._exit(1)
+
+    threading.Thread(target=watch, name="tlharl-parent-watch", daemon=True).start()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # pragma: no cover - someone else's process took the pid
+        return False
+    try:  # a killed parent not yet reaped is a zombie: gone for our purpose
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            return fh.read().rsplit(b")", 1)[-1].split()[0] != b"Z"
+    except OSError:
+        return True
 
 
 # --------------------------------------------------------------------------- backends
@@ -146,6 +173,7 @@ def _serial(tasks: Sequence[UnitTask], workers: int, address: str | None) -> Ite
 def _processes(tasks: Sequence[UnitTask], workers: int, address: str | None) -> Iterator[tuple]:
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
 
     if not tasks:
         return
@@ -154,7 +182,10 @@ def _processes(tasks: Sequence[UnitTask], workers: int, address: str | None) -> 
     if ctx.get_start_method() == "forkserver":
         ctx.set_forkserver_preload(["tlharl.experiments.runner"])
     pool = ProcessPoolExecutor(
-        max_workers=max(1, min(workers, len(tasks))), mp_context=ctx, initializer=_worker_init
+        max_workers=max(1, min(workers, len(tasks))),
+        mp_context=ctx,
+        initializer=_worker_init,
+        initargs=(os.getpid(),),
     )
     clean = False
     try:
@@ -162,7 +193,15 @@ def _processes(tasks: Sequence[UnitTask], workers: int, address: str | None) -> 
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
-                yield fut.result()
+                try:
+                    result = fut.result()
+                except BrokenProcessPool as exc:
+                    raise RuntimeError(
+                        "a worker process died (killed, out of memory, or a script that runs "
+                        'experiments without an `if __name__ == "__main__":` guard); the '
+                        "finished units are kept and a rerun resumes"
+                    ) from exc
+                yield result
         clean = True
     finally:
         if clean:
