@@ -269,6 +269,7 @@ def test_an_unreachable_ray_address_fails_fast_with_one_line(tmp_path):
         run_experiment(_spec(), tmp_path / "r", backend="ray", address=f"127.0.0.1:{port}",
                        progress=False)
     assert time.monotonic() - t0 < 30
+    assert not (tmp_path / "r").exists()  # refused before the folder was made
     with pytest.raises(ConfigError, match="--address must be HOST:PORT"):
         run_experiment(_spec(), tmp_path / "r", backend="ray", address="nowhere", progress=False)
 

@@ -23,7 +23,7 @@ from typing import Any
 
 from tlharl.errors import SpecError, TlharlError
 from tlharl.experiments.presets import PAPER_PRESETS, resolve_experiment
-from tlharl.experiments.runner import RunSummary, check_runnable, run_experiment
+from tlharl.experiments.runner import RunSummary, check_backend, check_runnable, run_experiment
 from tlharl.experiments.spec import ExperimentSpec
 from tlharl.experiments.store import ResultStore
 
@@ -137,6 +137,7 @@ def reproduce(
     t0 = time.perf_counter()
     out = Path(out) if out is not None else (DEFAULT_QUICK_OUT if quick else DEFAULT_OUT)
     specs = resolve_specs(experiments, sessions=sessions, episodes=episodes, quick=quick)
+    check_backend(backend, address, workers)
     preflight(specs, out)
     runs = [
         run_experiment(

@@ -240,8 +240,6 @@ def _ray(tasks: Sequence[UnitTask], workers: int, address: str | None) -> Iterat
         return
     started = False
     if not ray.is_initialized():
-        if address is not None:
-            _check_reachable(address)
         try:
             if address is None:
                 ray.init(
@@ -289,6 +287,31 @@ class RunSummary:
     units_resumed: int
     seconds: float
     backend: str
+
+
+def check_backend(backend: str, address: str | None = None, workers: int | None = None) -> int:
+    """Check the backend options before anything is written; returns the worker count.
+
+    Raises:
+        ConfigError: unknown backend, ``address`` without Ray, a bad worker
+            count, Ray not installed, or a Ray address that does not answer.
+    """
+    if backend not in _BACKENDS:
+        raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+    if address is not None and backend != "ray":
+        raise ConfigError("--address applies only to --backend ray")
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"workers must be an integer >= 1, got {workers!r}")
+    if backend == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise ConfigError("the ray backend needs Ray: pip install 'tlharl[ray]'") from None
+        if address is not None:
+            _check_reachable(address)
+    return workers
 
 
 def check_runnable(spec: ExperimentSpec) -> KernelSpec:
@@ -398,15 +421,7 @@ def run_experiment(
         KeyboardInterrupt: after Ctrl-C; the finished units are kept and a
             rerun resumes.
     """
-    if backend not in _BACKENDS:
-        raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
-    if address is not None and backend != "ray":
-        raise ConfigError("--address applies only to --backend ray")
-    if workers is None:
-        workers = os.cpu_count() or 1
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ConfigError(f"workers must be an integer >= 1, got {workers!r}")
-
+    workers = check_backend(backend, address, workers)
     kernel = check_runnable(spec)
     t0 = time.perf_counter()
     with ResultStore.open(directory, spec) as store:
