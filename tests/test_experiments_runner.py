@@ -330,6 +330,19 @@ def test_provider_registry(tmp_path):
             providers.unregister_provider(name)
 
 
+def test_kilobot_hand_provider_passes_its_options_and_rejects_others(tmp_path):
+    from tlharl.envs.kilobot import make_kernel as kilobot_kernel
+    from tlharl.envs.kilobot_heuristic import hand_heuristic
+
+    kernel = kilobot_kernel()
+    options = {"threshold_cm": 5.0, "precedence": "ball"}
+    table = providers.compute_suggestions("kilobot-hand", kernel, options, 0, tmp_path)
+    np.testing.assert_array_equal(table, hand_heuristic(kernel, **options))
+    assert not np.array_equal(table, hand_heuristic(kernel))
+    with pytest.raises(SpecError, match="kilobot-hand: unknown option\\(s\\) cm; accepted"):
+        providers.compute_suggestions("kilobot-hand", kernel, {"cm": 6}, 0, tmp_path)
+
+
 def test_equal_heuristic_sources_share_one_table(tmp_path):
     spec = _spec(**{'name = "Q"\nalgo = "q"': 'name = "Q"\nalgo = "haql"\n'
                     'provider = "model-value-iteration"\nprovider_options = { episodes = 40 }'})

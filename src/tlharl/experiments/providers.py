@@ -247,4 +247,22 @@ def model_value_iteration(
     return suggested
 
 
+def kilobot_hand(kernel: KernelSpec, options: dict, seed: int, workdir: Path) -> np.ndarray:
+    """HAQL's hand-made Kilobot heuristic (Sect. 5.1).
+
+    :func:`tlharl.envs.kilobot_heuristic.hand_heuristic` as a provider. Options:
+    ``threshold_cm`` (6 cm in the paper) and ``precedence``; the seed is unused.
+    """
+    from tlharl.envs.kilobot_heuristic import hand_heuristic
+
+    accepted = ("threshold_cm", "precedence")
+    unknown = sorted(set(options) - set(accepted))
+    if unknown:
+        raise ConfigError(
+            f"kilobot-hand: unknown option(s) {', '.join(unknown)}; accepted: {', '.join(accepted)}"
+        )
+    return hand_heuristic(kernel, **options)
+
+
 register_provider("model-value-iteration", model_value_iteration)
+register_provider("kilobot-hand", kilobot_hand)
