@@ -7,8 +7,8 @@
 3. learn the target task with an HA learner fed by the case-based heuristic
    (TLHAQL = ``algo="haql"``, TLHAQ(λ) = ``algo="haqlambda"``, Algorithm 4).
 
-Seeds: from one ``seed``, the source chunk ``c`` runs with
-``mix_seed(seed, 1, c)``, the builder samples with ``seed``, and the target
+Seeds: from one ``seed``, the source session runs with
+``mix_seed(seed, 1)`` (in blocks), the builder samples with ``seed``, and the target
 sessions use base seed ``mix_seed(seed, 2)`` (session ``i``:
 ``session_seed(mix_seed(seed, 2), i)``).
 """
@@ -24,8 +24,9 @@ from tlharl.cbr.builders import Stabilisation, build_from_kernel
 from tlharl.cbr.casebase import CaseBase
 from tlharl.cbr.similarity import Similarity
 from tlharl.errors import ConfigError
-from tlharl.learn import LearnerConfig, SessionResult, SessionsResult, run_session, run_sessions
+from tlharl.learn import LearnerConfig, SessionResult, SessionsResult, run_sessions
 from tlharl.learn.metrics import METRICS
+from tlharl.learn.session import Session
 from tlharl.rng import mix_seed
 from tlharl.transfer.heuristic import CaseBasedHeuristic, Suggestions
 from tlharl.transfer.mapping import ActionMapping, StateMapping
@@ -73,36 +74,34 @@ def learn_source(
     episodes: int | None = None,
     chunk: int | None = None,
 ) -> SourceRun:
-    """Learn the source task (Algorithm 3, step 1).
+    """Learn the source task (Algorithm 3, step 1): one session, seed ``mix_seed(seed, 1)``.
 
     With ``episodes`` the learner runs exactly that many episodes. Otherwise it
-    runs chunks of ``chunk`` episodes (default ``stabilisation.window``), each
-    continuing from the Q table of the previous one, until
-    ``stabilisation.first_stable`` finds a stable window or ``stabilisation.cap``
-    episodes have run.
+    runs blocks of ``chunk`` episodes (default ``stabilisation.window``) of the
+    same session until ``stabilisation.first_stable`` finds a stable window or
+    ``stabilisation.cap`` episodes have run. The blocks continue one another
+    (same Q table, same generators), so stopping at episode N gives exactly
+    the first N episodes of an uninterrupted session.
     """
+    session = Session(kernel, config, mix_seed(seed, 1))
     if episodes is not None:
         episodes = _positive("episodes", episodes)
-        result = run_session(kernel, config, mix_seed(seed, 1, 0), episodes)
-        return SourceRun(result, None)
+        metrics = session.run(episodes)
+        return SourceRun(SessionResult(metrics=metrics, q=session.q, seed=int(seed)), None)
     stab = stabilisation if stabilisation is not None else Stabilisation()
     chunk = _positive("chunk", chunk if chunk is not None else stab.window)
-    q = np.full((kernel.n_states, kernel.n_actions), config.q0, dtype=np.float64)
     parts: list[dict[str, np.ndarray]] = []
     done = 0
     stable: int | None = None
-    c = 0
     while done < stab.cap:
         n = min(chunk, stab.cap - done)
-        part = run_session(kernel, config, mix_seed(seed, 1, c), n, q=q)
-        parts.append(part.metrics)
+        parts.append(session.run(n))
         done += n
-        c += 1
         stable = stab.first_stable(np.concatenate([p["max_delta_q"] for p in parts]))
         if stable is not None:
             break
     metrics = {name: np.concatenate([p[name] for p in parts]) for name in METRICS}
-    return SourceRun(SessionResult(metrics=metrics, q=q, seed=int(seed)), stable)
+    return SourceRun(SessionResult(metrics=metrics, q=session.q, seed=int(seed)), stable)
 
 
 def run_transfer(
