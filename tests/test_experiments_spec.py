@@ -137,6 +137,7 @@ BAD = [
     ('name = "grid-test"', 'name = "../escape"', "name: must match"),
     ("options = { width = 4, height = 4 }", "options = { when = 2020-01-01 }",
      "values must be strings, numbers, booleans, arrays or tables, got date"),
+    ("options = { width = 4, height = 4 }", "options = { width = nan }", "env.options.width: nan"),
     ("[quick]\nsessions = 2", "[quick]\nsessions = 2\nepochs = 3",
      "quick: unknown key(s) 'epochs'"),
     ('[[claims]]\na = "HAQL"', '[claims]\na = "HAQL"', "claims: must be an array of tables"),

@@ -171,6 +171,8 @@ class _Where:
             return {k: self.plain(v, f"{where}.{k}") for k, v in self.table(value, where).items()}
         if isinstance(value, list | tuple):
             return [self.plain(v, f"{where}[{i}]") for i, v in enumerate(value)]
+        if isinstance(value, float) and math.isnan(value):
+            raise self.error(where, "nan is not accepted (it equals nothing, not even itself)")
         if isinstance(value, bool | int | float | str):
             return value
         raise self.error(
