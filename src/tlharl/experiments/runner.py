@@ -180,7 +180,7 @@ def _processes(tasks: Sequence[UnitTask], workers: int, address: str | None) -> 
     methods = mp.get_all_start_methods()
     ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
     if ctx.get_start_method() == "forkserver":
-        ctx.set_forkserver_preload(["tlharl.experiments.runner"])
+        ctx.set_forkserver_preload(["tlharl.experiments.runner", "tlharl.learn"])
     pool = ProcessPoolExecutor(
         max_workers=max(1, min(workers, len(tasks))),
         mp_context=ctx,
