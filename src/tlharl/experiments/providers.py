@@ -266,3 +266,7 @@ def kilobot_hand(kernel: KernelSpec, options: dict, seed: int, workdir: Path) ->
 
 register_provider("model-value-iteration", model_value_iteration)
 register_provider("kilobot-hand", kilobot_hand)
+# The paper's case-based heuristics (Algorithm 3), imported on first use.
+register_provider("casebase-soccer", "tlharl.transfer.soccer_kilobot:casebase_provider")
+register_provider("casebase-acrobot-hip", "tlharl.transfer.acrobot_humanoid:hip_provider")
+register_provider("casebase-acrobot-ankle", "tlharl.transfer.acrobot_humanoid:ankle_provider")

@@ -1,0 +1,258 @@
+"""Experiment 2 of the paper (section 5.2): Acrobot → humanoid stabilisation (Hip or Ankle).
+
+Algorithm 3 on this pair of tasks:
+
+1. **Source.** Q(λ) on the Acrobot's balance task (:mod:`tlharl.envs.acrobot`,
+   from rest to the upright equilibrium), until learning stabilises (the
+   criterion of :class:`tlharl.cbr.builders.Stabilisation` over the
+   episodes' largest |ΔQ̂|) or a cap (the paper: stable around the 9,000th
+   episode; episodes of at most 20,000 steps).
+2. **Case base.** 500 cases sampled among the visited states, each with its
+   best action (never the worst). A case's problem description is
+   (φ1, θ2, θ̇1, θ̇2): the tilt of link 1 from the upright line
+   (φ1 = θ1 − π wrapped to [−π, π), so upright is 0 and the grid's
+   upright cell is centred on it), the elbow angle and the two velocities.
+3. **Target.** TLHAQ(λ) (or TLHAQL) on the humanoid with H of Eq. 6 (η = 1)
+   and the suggestions computed here, the case base applied to one joint.
+
+**State mapping (humanoid posture → Acrobot problem), from the physics.**
+Standing, the robot is an inverted chain pivoting about its ankle on a foot
+held flat on the floor, as the upright Acrobot pivots about its base joint.
+The joint the case base is applied to plays the part of the Acrobot's
+actuated elbow; the Acrobot's link 1 stands for what lies between the floor
+pivot and that joint, and link 2 for what lies above it:
+
+* **Hip.** Link 1 is the leg, from the ankle to the hip: φ1 = the tilt of the
+  ankle→hip line from vertical. Link 2 is the torso: θ2 = the torso's tilt
+  minus the leg line's tilt (the elbow angle is the angle between the links).
+* **Ankle.** Nothing lies between the floor and the ankle but the foot, held
+  flat: φ1 = 0 (link 1 held upright). Link 2 is the whole body above the
+  ankle, as one rigid link through its centre of mass: θ2 = the tilt of the
+  ankle→centre-of-mass line.
+
+Tilts are in radians, positive forward, from the same forward kinematics
+and segment data as the humanoid's compiled model. The Acrobot is drawn in
+the mirror view whose positive rotation is the robot's forward pitch (the
+book dynamics are symmetric under that reflection, with the torque's sign
+reflected too), so that a positive elbow torque turns link 2 forward
+relative to link 1, as a positive hip or ankle step does.
+
+**Velocities.** The humanoid's state has none: each posture is a static
+equilibrium held by the servos, so θ̇1 = θ̇2 = 0. The paper's similarity is
+"the difference between the joint angles in the two domains", so the
+velocities carry a small weight (default 0.01) in the distance: the angles
+decide, and among cases at equal angular distance the one closest to rest
+is reused.
+
+**Action mapping.** Torque +1 / 0 / −1 on the elbow → +1° / no action / −1°
+on the chosen joint (:func:`tlharl.envs.humanoid.action_index`).
+
+**Similarity threshold.** A case is reused when the similarity 1/(1 + d)
+reaches the threshold; the default is the similarity at half the diagonal
+of one cell of the Acrobot's (φ1, θ2) grid, so a posture reuses a case of
+its own cell or of a neighbouring one at most half a cell away.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tlharl.cbr.builders import Stabilisation, build_case_base
+from tlharl.cbr.similarity import Similarity
+from tlharl.envs.acrobot import discretiser_of
+from tlharl.envs.acrobot import make_kernel as make_acrobot
+from tlharl.envs.base import KernelSpec
+from tlharl.envs.humanoid import P_BODY, P_LIMIT, action_index, decode
+from tlharl.errors import ConfigError
+from tlharl.learn import LearnerConfig
+from tlharl.transfer.artefacts import cached_case_base, write_json
+from tlharl.transfer.heuristic import CaseBasedHeuristic
+from tlharl.transfer.mapping import ActionMapping, FeatureLink, StateMapping
+from tlharl.transfer.pipeline import learn_source
+
+JOINTS = ("hip", "ankle")
+SOURCE_FEATURES = ("link-1 tilt", "theta2", "dtheta1", "dtheta2")
+SOURCE_UNITS = ("rad", "rad", "rad/s", "rad/s")
+TARGET_FEATURES = ("leg tilt", "torso tilt relative to leg", "body tilt")
+
+DEFAULTS: dict[str, Any] = {
+    "joint": "hip",
+    "cases": 500,
+    "source_alpha": 0.1,
+    "source_gamma": 0.9,
+    "source_epsilon": 0.15,
+    "source_lam": 0.3,
+    "source_episodes_cap": 9000,
+    "stability_window": 100,
+    "stability_tol": 1e-3,
+    "velocity_weight": 0.01,
+    "angle_scale": 1.0,
+    "threshold": None,
+    "acrobot_options": {},
+}
+
+
+def _options(options: dict[str, Any]) -> dict[str, Any]:
+    unknown = sorted(set(options) - set(DEFAULTS))
+    if unknown:
+        raise ConfigError(f"casebase-acrobot: unknown option(s) {', '.join(unknown)}; "
+                          f"accepted: {', '.join(DEFAULTS)}")
+    merged = {**DEFAULTS, **options}
+    if merged["joint"] not in JOINTS:
+        raise ConfigError(f"casebase-acrobot: joint must be one of {', '.join(JOINTS)}, "
+                          f"got {merged['joint']!r}")
+    return merged
+
+
+def _rotate(phi: np.ndarray, x: float, z: float) -> tuple[np.ndarray, np.ndarray]:
+    """A point (x, z) of a body pitched by ``phi`` (the humanoid's convention)."""
+    c, s = np.cos(phi), np.sin(phi)
+    return x * c + z * s, -x * s + z * c
+
+
+def posture_tilts(params: np.ndarray, states: np.ndarray) -> np.ndarray:
+    """(n, 3) tilts from vertical [rad], positive forward, of each humanoid state:
+    the ankle→hip line (the leg), the torso relative to that line, and the
+    ankle→centre-of-mass line (the body above the ankle).
+
+    The forward kinematics of :func:`tlharl.envs.humanoid.posture_com`, vectorised:
+    segment origins and centres of mass from the kernel's ``params``.
+    """
+    limit = int(params[P_LIMIT])
+    hip, knee, ankle = (np.radians(np.asarray(v, dtype=np.float64))
+                        for v in decode(states, limit))
+    body = [params[P_BODY + 5 * i: P_BODY + 5 * i + 5] for i in range(4)]
+    pitch = [np.zeros_like(hip), ankle, ankle + knee, ankle + knee + hip]
+    origin_x = np.full_like(hip, body[0][0])
+    origin_z = np.full_like(hip, body[0][1])
+    origins, coms = [], []
+    total_mass = 0.0
+    com_x = np.zeros_like(hip)
+    com_z = np.zeros_like(hip)
+    for i in range(4):
+        if i > 0:  # the joint sits in the parent's frame
+            dx, dz = _rotate(pitch[i - 1], body[i][0], body[i][1])
+            origin_x, origin_z = origin_x + dx, origin_z + dz
+        cx, cz = _rotate(pitch[i], body[i][2], body[i][3])
+        origins.append((origin_x, origin_z))
+        coms.append((origin_x + cx, origin_z + cz))
+        com_x = com_x + body[i][4] * coms[i][0]
+        com_z = com_z + body[i][4] * coms[i][1]
+        total_mass += body[i][4]
+    com_x, com_z = com_x / total_mass, com_z / total_mass
+    (ax, az), (hx, hz) = origins[1], origins[3]
+    tx, tz = coms[3]
+    leg = np.arctan2(hx - ax, hz - az)
+    torso = np.arctan2(tx - hx, tz - hz)
+    whole = np.arctan2(com_x - ax, com_z - az)
+    return np.stack([leg, torso - leg, whole], axis=1)
+
+
+def state_mapping(joint: str, angle_scale: float = 1.0) -> StateMapping:
+    """The humanoid tilts → Acrobot (φ1, θ2, θ̇1, θ̇2) for the Hip or the Ankle.
+
+    ``angle_scale`` multiplies the mapped angles (1: the angles compared as
+    they are, the paper's "difference between the joint angles").
+    """
+    k = angle_scale
+    if joint == "hip":
+        links = [FeatureLink("link-1 tilt", "leg tilt", scale=k),
+                 FeatureLink("theta2", "torso tilt relative to leg", scale=k)]
+    else:
+        links = [FeatureLink("link-1 tilt", value=0.0),
+                 FeatureLink("theta2", "body tilt", scale=k)]
+    links += [FeatureLink("dtheta1", value=0.0), FeatureLink("dtheta2", value=0.0)]
+    return StateMapping(SOURCE_FEATURES, TARGET_FEATURES, links)
+
+
+def action_mapping(source: KernelSpec, joint: str) -> ActionMapping:
+    """Elbow torque −1 / 0 / +1 → −1° / none / +1° on ``joint``."""
+    torques = [round(float(name.split()[-1])) for name in source.action_names]
+    table = [action_index(joint, t) for t in torques]
+    return ActionMapping(source.n_actions, 7, table)
+
+
+def _acrobot_problem(kernel: KernelSpec):
+    def problem(states: np.ndarray) -> np.ndarray:
+        f = np.array(kernel.features(states), dtype=np.float64)
+        f[:, 0] = np.mod(f[:, 0], 2 * math.pi) - math.pi  # φ1 = θ1 − π wrapped to [−π, π)
+        return f
+    return problem
+
+
+def acrobot_case_base(options: dict[str, Any], seed: int):
+    """Steps 1–2 of Algorithm 3 on the Acrobot; returns ``(case base, summary)``."""
+    source = make_acrobot(task="balance", **options["acrobot_options"])
+    config = LearnerConfig(algo="qlambda", alpha=options["source_alpha"],
+                           gamma=options["source_gamma"], epsilon=options["source_epsilon"],
+                           lam=options["source_lam"])
+    stab = Stabilisation(window=options["stability_window"], tol=options["stability_tol"],
+                         cap=options["source_episodes_cap"])
+    run = learn_source(source, config, seed=seed, stabilisation=stab)
+    case_base = build_case_base(
+        run.result.q, _acrobot_problem(source), options["cases"], seed=seed,
+        strategy="visited",
+        feature_names=[f"{n} [{u}]" for n, u in zip(SOURCE_FEATURES, SOURCE_UNITS, strict=True)],
+        action_names=source.action_names,
+        metadata={"source_env": "tlharl/Acrobot-v0", "source_task": "balance",
+                  "source_algo": "qlambda"},
+    )
+    m = run.result.metrics
+    tail = max(1, len(m["steps"]) // 10)
+    summary = {
+        "source_episodes": len(m["steps"]),
+        "stabilised_at_episode": run.stabilised_at,
+        "source_steps_first_10pct": float(m["steps"][:tail].mean()),
+        "source_steps_last_10pct": float(m["steps"][-tail:].mean()),
+        "source_goal_rate_last_10pct": float(m["goals"][-tail:].mean()),
+    }
+    return case_base, summary
+
+
+def similarity(source: KernelSpec, options: dict[str, Any]) -> Similarity:
+    """Weighted Euclidean distance (velocities weighted ``velocity_weight``), with the
+    default threshold at half the diagonal of one (φ1, θ2) cell."""
+    w = float(options["velocity_weight"])
+    threshold = options["threshold"]
+    if threshold is None:
+        widths = discretiser_of(source).bin_widths()[:2]
+        threshold = 1.0 / (1.0 + 0.5 * float(np.hypot(*widths)))
+    return Similarity(threshold, weights=(1.0, 1.0, w, w))
+
+
+def casebase_provider(kernel: KernelSpec, options: dict, seed: int, workdir: Path) -> np.ndarray:
+    """Heuristic provider ``casebase-acrobot``: TLHAQ(λ)'s suggestions for the humanoid."""
+    options = _options(options)
+    joint = options.pop("joint")
+    recipe = {k: v for k, v in options.items()
+              if k not in ("threshold", "velocity_weight", "angle_scale")}
+    case_base, summary = cached_case_base(
+        workdir, "acrobot-casebase", {"options": recipe, "seed": seed},
+        lambda: acrobot_case_base(options, seed),
+    )
+    source = make_acrobot(task="balance", **options["acrobot_options"])
+    heuristic = CaseBasedHeuristic(case_base, state_mapping(joint, options["angle_scale"]),
+                                   action_mapping(source, joint), similarity(source, options))
+    found = heuristic.evaluate(posture_tilts(kernel.params, np.arange(kernel.n_states)))
+    write_json(Path(workdir) / f"acrobot-humanoid-{joint}-mapping.json", {
+        "joint": joint,
+        "state_mapping": heuristic.state_mapping.to_dict(),
+        "action_mapping": heuristic.action_mapping.to_dict(),
+        "similarity": heuristic.similarity.to_dict(),
+        "coverage": float(np.mean(found.suggested >= 0)), "source": summary,
+    })
+    return found.suggested
+
+
+def hip_provider(kernel: KernelSpec, options: dict, seed: int, workdir: Path) -> np.ndarray:
+    """Provider ``casebase-acrobot-hip``: the Acrobot case base applied to the Hip."""
+    return casebase_provider(kernel, {**options, "joint": "hip"}, seed, workdir)
+
+
+def ankle_provider(kernel: KernelSpec, options: dict, seed: int, workdir: Path) -> np.ndarray:
+    """Provider ``casebase-acrobot-ankle``: the Acrobot case base applied to the Ankle."""
+    return casebase_provider(kernel, {**options, "joint": "ankle"}, seed, workdir)

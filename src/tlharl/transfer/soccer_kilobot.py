@@ -1,0 +1,169 @@
+"""Experiment 1 of the paper (section 5.1): RoboCup Soccer 2D → Kilobot arena.
+
+Algorithm 3 on this pair of tasks:
+
+1. **Source.** Q-learning on Soccer 2D (:mod:`tlharl.envs.soccer`), the
+   learning team choosing among hold ball, pass ball and kick to goal
+   against a team that kicks the ball forward.
+2. **Case base.** After learning, 10 cases drawn at random among the
+   visited states (the paper: "10 cases were randomly retrieved after the
+   end of the learning phase"; no more fit in the Kilobot's memory). A
+   case's problem description is the pair (player–ball distance,
+   player–nearest-opponent distance), the distances the paper names; its
+   solution the best action of the state (never the worst).
+3. **Target.** TLHAQL on the Kilobot arena (:mod:`tlharl.envs.kilobot`)
+   with H of Eq. 7 (10 for the suggested action, −1 for the others, set in
+   the learner's parameters) and the suggestions computed here.
+
+**State mapping (Kilobot cm → Soccer m).** Both tasks sense the same two
+distances, from the agent to "the ball" and to "the opponent"; only the
+scale differs (the paper scales the source distances to the Kilobot's
+0–10 cm). Each distance maps linearly so that the ends of what each agent
+can perceive or act on correspond:
+
+* ball: touching (Kilobot 3.3 cm, its body diameter, the reading when two
+  robots touch) ↔ ball touching the player (0.3 + 0.085 = 0.385 m,
+  player and ball radii); the end of the infrared range (10 cm) ↔ the end of
+  the kickable area (1.085 m). Soccer decisions are taken with the ball
+  kickable, so this is the whole range the source ever sees.
+* opponent: touching (3.3 cm) ↔ two players touching (0.6 m); the end of the
+  infrared range (10 cm) ↔ the edge of Soccer 2D's last "near" bin (12 m by
+  default), beyond which the source state only says "far", as the Kilobot's
+  "unknown" reading does (the Kilobot maps "unknown" to 10 cm).
+
+**Action mapping (Soccer → Kilobot), from what each action does to the two
+distances.** *Hold ball* keeps the player where it is, with the ball and the
+opponent at their distances → *stay*. *Kick to goal* sends play straight
+ahead, the direction the agent faces → *move forward*. *Pass ball* sends
+the ball sideways to a teammate, changing the direction of play → a 45°
+*turn*; the arena is mirror-symmetric about the line through the two
+beacons, so the choice of side is a convention: *turn left*.
+
+**Similarity.** Euclidean distance in the source problem space with each
+feature divided by its mapped range (0.7 m, 11.4 m), so both count alike;
+a case is reused when the similarity 1/(1 + d) reaches the threshold
+(default 0.8: within a quarter of the range).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tlharl.cbr.builders import build_case_base
+from tlharl.cbr.similarity import Similarity
+from tlharl.envs.base import KernelSpec
+from tlharl.envs.soccer import make_kernel as make_soccer
+from tlharl.errors import ConfigError
+from tlharl.learn import LearnerConfig
+from tlharl.transfer.artefacts import cached_case_base, write_json
+from tlharl.transfer.heuristic import CaseBasedHeuristic
+from tlharl.transfer.mapping import ActionMapping, FeatureLink, StateMapping
+from tlharl.transfer.pipeline import learn_source
+
+#: The Kilobot's reading when touching (its diameter) and the end of its range [cm].
+KILOBOT_TOUCH_CM = 3.3
+KILOBOT_RANGE_CM = 10.0
+#: Soccer distances [m] matched to those two readings.
+BALL_TOUCH_M = 0.385
+BALL_REACH_M = 1.085
+OPPONENT_TOUCH_M = 0.6
+OPPONENT_FAR_M = 12.0
+
+SOURCE_FEATURES = ("player-ball distance", "player-nearest-opponent distance")
+TARGET_FEATURES = ("distance to ball", "distance to opponent")
+#: Soccer action -> Kilobot action (see the module docstring).
+ACTIONS = {"hold": "stay", "pass": "turn_left", "shoot": "forward"}
+
+DEFAULTS: dict[str, Any] = {
+    "source_episodes": 5000,
+    "source_alpha": 0.1,
+    "source_gamma": 0.9,
+    "source_epsilon": 0.1,
+    "cases": 10,
+    "threshold": 0.8,
+    "soccer_options": {},
+}
+
+
+def _linear(source: str, target: str, t0: float, t1: float, s0: float, s1: float) -> FeatureLink:
+    """The link mapping target values t0, t1 onto source values s0, s1."""
+    scale = (s1 - s0) / (t1 - t0)
+    return FeatureLink(source, target, scale=scale, offset=s0 - scale * t0)
+
+
+def state_mapping() -> StateMapping:
+    """Kilobot (ball cm, opponent cm) → Soccer (player–ball m, player–opponent m)."""
+    return StateMapping(SOURCE_FEATURES, TARGET_FEATURES, [
+        _linear(SOURCE_FEATURES[0], TARGET_FEATURES[0], KILOBOT_TOUCH_CM, KILOBOT_RANGE_CM,
+                BALL_TOUCH_M, BALL_REACH_M),
+        _linear(SOURCE_FEATURES[1], TARGET_FEATURES[1], KILOBOT_TOUCH_CM, KILOBOT_RANGE_CM,
+                OPPONENT_TOUCH_M, OPPONENT_FAR_M),
+    ])
+
+
+def action_mapping(source: KernelSpec, target: KernelSpec) -> ActionMapping:
+    """hold → stay, pass → turn left, shoot → forward."""
+    return ActionMapping.from_names(source.action_names, target.action_names, ACTIONS)
+
+
+def similarity(threshold: float) -> Similarity:
+    """Euclidean distance over the two mapped distances, each divided by its range."""
+    return Similarity(threshold, scales=(BALL_REACH_M - BALL_TOUCH_M,
+                                         OPPONENT_FAR_M - OPPONENT_TOUCH_M))
+
+
+def _options(options: dict[str, Any]) -> dict[str, Any]:
+    unknown = sorted(set(options) - set(DEFAULTS))
+    if unknown:
+        raise ConfigError(f"casebase-soccer: unknown option(s) {', '.join(unknown)}; "
+                          f"accepted: {', '.join(DEFAULTS)}")
+    return {**DEFAULTS, **options}
+
+
+def soccer_case_base(options: dict[str, Any], seed: int):
+    """Steps 1–2 of Algorithm 3 on Soccer 2D; returns ``(case base, summary)``."""
+    source = make_soccer(**options["soccer_options"])
+    config = LearnerConfig(algo="q", alpha=options["source_alpha"],
+                           gamma=options["source_gamma"], epsilon=options["source_epsilon"])
+    run = learn_source(source, config, seed=seed, episodes=options["source_episodes"])
+    columns = [source.feature_names.index(f"{name} (m)") for name in SOURCE_FEATURES]
+
+    def problem(states: np.ndarray) -> np.ndarray:
+        return source.features(states)[:, columns]
+
+    case_base = build_case_base(
+        run.result.q, problem, options["cases"], seed=seed, strategy="visited",
+        feature_names=[f"{name} [m]" for name in SOURCE_FEATURES],
+        action_names=source.action_names,
+        metadata={"source_env": "tlharl/Soccer2D-v0", "source_algo": "q"},
+    )
+    m = run.result.metrics
+    tail = max(1, len(m["goals"]) // 10)
+    summary = {"source_episodes": len(m["goals"]),
+               "source_goal_rate_last_10pct": float(m["goals"][-tail:].mean()),
+               "source_goal_rate_first_10pct": float(m["goals"][:tail].mean())}
+    return case_base, summary
+
+
+def casebase_provider(kernel: KernelSpec, options: dict, seed: int, workdir: Path) -> np.ndarray:
+    """Heuristic provider ``casebase-soccer``: TLHAQL's suggestions for the Kilobot arena."""
+    options = _options(options)
+    case_base, summary = cached_case_base(
+        workdir, "soccer-casebase", {"options": options, "seed": seed},
+        lambda: soccer_case_base(options, seed),
+    )
+    source = make_soccer(**options["soccer_options"])
+    heuristic = CaseBasedHeuristic(case_base, state_mapping(), action_mapping(source, kernel),
+                                   similarity(options["threshold"]))
+    found = heuristic.evaluate_kernel(kernel)
+    write_json(Path(workdir) / "soccer-kilobot-mapping.json", {
+        "state_mapping": heuristic.state_mapping.to_dict(),
+        "action_mapping": heuristic.action_mapping.to_dict(),
+        "similarity": heuristic.similarity.to_dict(),
+        "coverage": found.coverage, "source": summary,
+    })
+    return found.suggested
+
