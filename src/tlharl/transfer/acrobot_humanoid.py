@@ -114,42 +114,44 @@ def _rotate(phi: np.ndarray, x: float, z: float) -> tuple[np.ndarray, np.ndarray
     return x * c + z * s, -x * s + z * c
 
 
-def posture_tilts(params: np.ndarray, states: np.ndarray) -> np.ndarray:
-    """(n, 3) tilts from vertical [rad], positive forward, of each humanoid state:
-    the ankle→hip line (the leg), the torso relative to that line, and the
-    ankle→centre-of-mass line (the body above the ankle).
+def posture_points(params: np.ndarray, states: np.ndarray) -> dict[str, np.ndarray]:
+    """World (x, z) [m] of the ankle, the hip, the torso's centre of mass and the
+    whole body's centre of mass, each ``(n, 2)``, for an array of humanoid states.
 
-    The forward kinematics of :func:`tlharl.envs.humanoid.posture_com`, vectorised:
-    segment origins and centres of mass from the kernel's ``params``.
+    The forward kinematics of :func:`tlharl.envs.humanoid.posture_com`,
+    vectorised over states: segment origins, centres of mass and masses from
+    the kernel's ``params``.
     """
     limit = int(params[P_LIMIT])
     hip, knee, ankle = (np.radians(np.asarray(v, dtype=np.float64))
-                        for v in decode(states, limit))
+                        for v in decode(np.asarray(states), limit))
     body = [params[P_BODY + 5 * i: P_BODY + 5 * i + 5] for i in range(4)]
     pitch = [np.zeros_like(hip), ankle, ankle + knee, ankle + knee + hip]
-    origin_x = np.full_like(hip, body[0][0])
-    origin_z = np.full_like(hip, body[0][1])
+    origin = np.stack([np.full_like(hip, body[0][0]), np.full_like(hip, body[0][1])], axis=1)
     origins, coms = [], []
-    total_mass = 0.0
-    com_x = np.zeros_like(hip)
-    com_z = np.zeros_like(hip)
     for i in range(4):
         if i > 0:  # the joint sits in the parent's frame
-            dx, dz = _rotate(pitch[i - 1], body[i][0], body[i][1])
-            origin_x, origin_z = origin_x + dx, origin_z + dz
-        cx, cz = _rotate(pitch[i], body[i][2], body[i][3])
-        origins.append((origin_x, origin_z))
-        coms.append((origin_x + cx, origin_z + cz))
-        com_x = com_x + body[i][4] * coms[i][0]
-        com_z = com_z + body[i][4] * coms[i][1]
-        total_mass += body[i][4]
-    com_x, com_z = com_x / total_mass, com_z / total_mass
-    (ax, az), (hx, hz) = origins[1], origins[3]
-    tx, tz = coms[3]
-    leg = np.arctan2(hx - ax, hz - az)
-    torso = np.arctan2(tx - hx, tz - hz)
-    whole = np.arctan2(com_x - ax, com_z - az)
-    return np.stack([leg, torso - leg, whole], axis=1)
+            origin = origin + np.stack(_rotate(pitch[i - 1], body[i][0], body[i][1]), axis=1)
+        origins.append(origin)
+        coms.append(origin + np.stack(_rotate(pitch[i], body[i][2], body[i][3]), axis=1))
+    masses = np.array([b[4] for b in body])
+    whole = sum(m * c for m, c in zip(masses, coms, strict=True)) / masses.sum()
+    return {"ankle": origins[1], "hip": origins[3], "torso_com": coms[3], "com": whole}
+
+
+def _tilt(base: np.ndarray, tip: np.ndarray) -> np.ndarray:
+    """Tilt from vertical [rad], positive forward (+x), of the line base → tip."""
+    return np.arctan2(tip[:, 0] - base[:, 0], tip[:, 1] - base[:, 1])
+
+
+def posture_tilts(params: np.ndarray, states: np.ndarray) -> np.ndarray:
+    """(n, 3) tilts [rad] of each humanoid state, in the order of :data:`TARGET_FEATURES`:
+    the ankle→hip line (the leg), the hip→torso-COM line relative to the leg,
+    and the ankle→whole-body-COM line (the body above the ankle)."""
+    p = posture_points(params, states)
+    leg = _tilt(p["ankle"], p["hip"])
+    torso = _tilt(p["hip"], p["torso_com"])
+    return np.stack([leg, torso - leg, _tilt(p["ankle"], p["com"])], axis=1)
 
 
 def state_mapping(joint: str, angle_scale: float = 1.0) -> StateMapping:
