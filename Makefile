@@ -16,12 +16,11 @@ install: $(BIN)/tlharl
 
 ## The main job at reduced scale (about a minute): results, figures and report in $(OUT)
 reproduce: install
-	mkdir -p $(OUT)
-	$(BIN)/tlharl learn FrozenLake-v1 --algo qlambda --episodes 5000 --save $(OUT)/frozenlake-q.npz
+	$(BIN)/tlharl reproduce --quick --out $(OUT)
 
-## The paper's experiments at the paper's scale
+## The paper's three experiments at the paper's scale (30 sessions each): results/
 reproduce-full: install
-	$(BIN)/tlharl learn FrozenLake-v1 --algo qlambda --episodes 50000 --save results/full/frozenlake-q.npz
+	$(BIN)/tlharl reproduce --out results
 
 ## Lint and the whole test suite
 test: install

@@ -222,17 +222,15 @@ def test_resolve_specs_scales_and_refuses_duplicate_names(tmp_path):
         resolve_specs(["frozenlake-demo", str(copy)])
 
 
-def test_reproduce_refuses_a_preset_whose_provider_is_not_registered(tmp_path):
-    from tlharl.experiments.providers import registered_providers
-
-    spec = get_preset("soccer-kilobot")
-    missing = [a.provider for a in spec.algorithms
-               if a.provider and a.provider not in registered_providers()]
-    if not missing:
-        pytest.skip("every provider of soccer-kilobot is registered now")
+def test_reproduce_refuses_a_spec_whose_provider_is_not_registered(tmp_path):
+    text = get_preset("soccer-kilobot").to_toml().replace(
+        '"casebase-soccer"', '"casebase-nowhere"').replace(
+        'name = "soccer-kilobot"', 'name = "soccer-elsewhere"')
+    spec_file = tmp_path / "elsewhere.toml"
+    spec_file.write_text(text, encoding="utf-8")
     out = tmp_path / "out"
-    with pytest.raises(SpecError, match=f"heuristic provider '{missing[0]}' is not registered"):
-        reproduce(["frozenlake-demo", "soccer-kilobot"], out=out, quick=True, progress=False)
+    with pytest.raises(SpecError, match="heuristic provider 'casebase-nowhere' is not registered"):
+        reproduce(["frozenlake-demo", str(spec_file)], out=out, quick=True, progress=False)
     assert not out.exists()  # refused before anything ran, frozenlake-demo included
 
 
