@@ -19,9 +19,7 @@ salt so that the same data give the same bytes.
 
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -33,6 +31,7 @@ from matplotlib.figure import Figure
 
 from tlharl import stats
 from tlharl.errors import ConfigError
+from tlharl.files import atomic_file
 
 __all__ = [
     "FORMATS",
@@ -103,17 +102,9 @@ def save_figure(fig: Figure, stem: str | Path, formats: Sequence[str] = FORMATS)
     paths = []
     for fmt in formats:
         path = stem.with_name(stem.name + "." + fmt)
-        fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as fh, mpl.rc_context({"svg.hashsalt": "tlharl"}):
-                meta = {"Date": None} if fmt == "svg" else {"Software": None}
-                fig.savefig(fh, format=fmt, metadata=meta)
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        with atomic_file(path) as fh, mpl.rc_context({"svg.hashsalt": "tlharl"}):
+            meta = {"Date": None} if fmt == "svg" else {"Software": None}
+            fig.savefig(fh, format=fmt, metadata=meta)
         paths.append(path)
     return paths
 

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -36,6 +35,7 @@ import numpy as np
 
 from tlharl.cbr.casebase import SCHEMA_VERSION, CaseBase
 from tlharl.errors import CaseBaseError, FileFormatError
+from tlharl.files import atomic_file
 
 FORMAT = "tlharl.casebase"
 #: Refuse to read case-base files larger than this (bytes); a guard against hostile input.
@@ -67,23 +67,10 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[Any], None], bin
     if not folder.is_dir():
         raise FileFormatError(f"cannot write {path}: folder {folder} does not exist")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+        with atomic_file(path, text=not binary) as handle:
+            write(handle)
     except OSError as exc:
         raise FileFormatError(f"cannot write {path}: {exc.strerror or exc}") from None
-    try:
-        with os.fdopen(
-            fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8"})
-        ) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 def case_base_suffix(path: Path) -> str:

@@ -17,9 +17,10 @@ import numpy as np
 from tqdm import tqdm
 
 from tlharl import __version__
-from tlharl.cli.options import output_path, parse_option, write_atomically
+from tlharl.cli.options import output_path, parse_option
 from tlharl.envs.resolve import kernel_of, make_env
 from tlharl.errors import ConfigError, FileFormatError
+from tlharl.files import atomic_file
 from tlharl.learn import ALGORITHMS, LearnerConfig, run_session, run_session_gym
 from tlharl.learn.config import CUTS, HEURISTICS, TRACE_DECAYS, TRACE_KINDS
 from tlharl.learn.python_loop import discrete_sizes
@@ -119,7 +120,8 @@ def run(args: argparse.Namespace) -> int:
     meta = {"env": args.env, "env_options": options, "config": config.to_dict(),
             "episodes": args.episodes, "seed": args.seed, "engine":
             "compiled" if kernel is not None else "python", "tlharl_version": __version__}
-    write_atomically(target, lambda tmp: save_q(tmp, result.q, meta, result.metrics))
+    with atomic_file(target) as handle:
+        save_q(handle, result.q, meta, result.metrics)
     _summary(args, config, result.metrics, result.q.shape, seconds, target)
     return 0
 

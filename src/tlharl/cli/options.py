@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import tempfile
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -37,19 +35,3 @@ def output_path(path: str, suffixes: tuple[str, ...]) -> Path:
     if target.is_dir():
         raise ConfigError(f"cannot write {path}: it is a folder")
     return target
-
-
-def write_atomically(target: Path, write: Callable[[Path], None]) -> None:
-    """Call ``write(tmp)`` on a temporary file beside ``target``, then rename it into place.
-
-    Nothing is left behind if ``write`` fails: no partial ``target``, no temporary file.
-    """
-    handle, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.",
-                                        suffix=target.suffix)
-    os.close(handle)
-    tmp = Path(tmp_name)
-    try:
-        write(tmp)
-        os.replace(tmp, target)
-    finally:
-        tmp.unlink(missing_ok=True)

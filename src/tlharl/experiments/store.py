@@ -23,10 +23,8 @@ counts "the 50th episode") and one column per metric.
 from __future__ import annotations
 
 import json
-import os
 import re
 import sys
-import tempfile
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager, suppress
 from pathlib import Path
@@ -38,6 +36,7 @@ import pyarrow.parquet as pq
 
 from tlharl.errors import FileFormatError, SpecError
 from tlharl.experiments.spec import ExperimentSpec
+from tlharl.files import TMP_PREFIX, write_bytes, write_text
 
 try:  # POSIX only; elsewhere runs are simply not locked
     import fcntl
@@ -51,18 +50,9 @@ RESULTS_FILE = "results.parquet"
 UNITS_DIR = "units"
 HEURISTICS_DIR = "heuristics"
 _LOCK = ".lock"
-_TMP_PREFIX = ".tmp-"
+_TMP_PREFIX = TMP_PREFIX
 _OWN = {SPEC_FILE, SPEC_TOML, META_FILE, RESULTS_FILE, UNITS_DIR, HEURISTICS_DIR, _LOCK}
 KEY_COLUMNS = ("algorithm", "session", "episode")
-
-
-def _file_mode() -> int:
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
-
-
-_MODE = _file_mode()  # mkstemp makes 0600 files; results are ordinary files (umask applies)
 
 
 def library_version() -> str:
@@ -75,24 +65,12 @@ def library_version() -> str:
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and ``os.replace``."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=_TMP_PREFIX, dir=path.parent)
-    try:
-        os.fchmod(fd, _MODE)
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with suppress(OSError):
-            os.unlink(tmp)
-        raise
+    """Write ``data`` to ``path`` atomically (:mod:`tlharl.files`)."""
+    write_bytes(path, data)
 
 
 def atomic_write_text(path: Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode("utf-8"))
+    write_text(path, text)
 
 
 def atomic_write_table(path: Path, table: pa.Table) -> None:

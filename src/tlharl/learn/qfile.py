@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import zipfile
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -22,17 +22,16 @@ from tlharl.errors import FileFormatError
 SCHEMA = "tlharl.qtable/1"
 
 
-def save_q(path: Path, q: np.ndarray, meta: dict[str, Any],
+def save_q(handle: BinaryIO, q: np.ndarray, meta: dict[str, Any],
            metrics: dict[str, np.ndarray] | None = None) -> None:
-    """Write a Q-table file (the caller makes it atomic, see ``cli.options.write_atomically``)."""
+    """Write a Q-table file to a binary handle (``tlharl.files.atomic_file`` makes it atomic)."""
     arrays = {"q": np.asarray(q, dtype=np.float64),
               "meta": np.array(json.dumps({"schema": SCHEMA, **meta}))}
     if "config" in meta and "q0" in meta["config"]:
         arrays["q0"] = np.float64(meta["config"]["q0"])  # the "visited" case-base strategy
     for name, values in (metrics or {}).items():
         arrays[f"metric_{name}"] = np.asarray(values)
-    with open(path, "wb") as handle:
-        np.savez_compressed(handle, **arrays)
+    np.savez_compressed(handle, **arrays)
 
 
 def load_q(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:

@@ -16,8 +16,9 @@ from pathlib import Path
 from typing import Any
 
 from tlharl.cbr.casebase import CaseBase
-from tlharl.cbr.io import atomic_write, load_case_base, save_case_base
+from tlharl.cbr.io import load_case_base, save_case_base
 from tlharl.errors import FileFormatError
+from tlharl.files import write_text
 
 
 def _canonical(recipe: dict[str, Any]) -> str:
@@ -48,11 +49,11 @@ def cached_case_base(
     summary = {**summary, "recipe": json.loads(_canonical(recipe))}
     save_case_base(case_base, cb_path)
     text = json.dumps(summary, indent=2, sort_keys=True, default=str)
-    atomic_write(summary_path, lambda handle: handle.write(text), binary=False)
+    write_text(summary_path, text)
     return case_base, summary
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
     """Write a JSON record atomically (mappings, coverage ...)."""
     text = json.dumps(data, indent=2, sort_keys=True, default=str)
-    atomic_write(Path(path), lambda handle: handle.write(text), binary=False)
+    write_text(path, text)
