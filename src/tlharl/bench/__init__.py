@@ -10,7 +10,7 @@ import importlib
 from collections.abc import Iterator
 
 #: The benchmark modules, in the order ``tlharl bench`` runs them.
-MODULES: tuple[str, ...] = ("learners", "acrobot", "humanoid", "kilobot", "soccer")
+MODULES: tuple[str, ...] = ("learners", "acrobot", "humanoid", "kilobot", "soccer", "experiments")
 
 
 def run(only: tuple[str, ...] = (), quick: bool = False) -> Iterator[dict]:

@@ -25,27 +25,12 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import numpy as np
-from numba import njit
 
-from tlharl.bench.timing import timed
-from tlharl.envs.base import FLAG_GOAL
-from tlharl.envs.humanoid import HumanoidStabilizationEnv, make_kernel, reset, step
+from tlharl.bench.timing import face_row, kernel_row, learner_row, timed
+from tlharl.envs.humanoid import HumanoidStabilizationEnv, make_kernel
 from tlharl.envs.humanoid_mujoco import HumanoidMujoco
-from tlharl.learn import LearnerConfig, run_session
-from tlharl.rng import new_rng, randint
-
-
-@njit(cache=True)
-def drive(params, state, rng, steps):
-    """``steps`` random actions through the kernel (reset at each goal); returns the goals."""
-    reset(params, state, rng)
-    goals = 0
-    for _ in range(steps):
-        _, _, flags = step(params, state, randint(rng, 7), rng)
-        if flags & FLAG_GOAL:
-            goals += 1
-            reset(params, state, rng)
-    return goals
+from tlharl.learn import LearnerConfig
+from tlharl.rng import new_rng
 
 
 def _random_walk(kernel, steps: int, seed: int) -> np.ndarray:
@@ -63,50 +48,13 @@ def _random_walk(kernel, steps: int, seed: int) -> np.ndarray:
 
 def run(quick: bool = False) -> Iterator[dict]:
     build_s, kernel = timed(make_kernel)
-    state = np.zeros(kernel.state_size)
-    steps = 300_000 if quick else 3_000_000
-    first_s, _ = timed(lambda: drive(kernel.params, state, new_rng(0, 1), 1))
-    drive(kernel.params, state, new_rng(1, 1), 10_000)  # warm-up
-    seconds, goals = timed(lambda: drive(kernel.params, state, new_rng(2, 1), steps))
-    yield {
-        "bench": "kernel_steps", "env": "Humanoid stabilisation", "impl": "compiled",
-        "steps": steps, "seconds": round(seconds, 4), "steps_per_s": round(steps / seconds),
-        "compile_s": round(first_s, 3), "build_s": round(build_s, 3), "goals": int(goals),
-    }
-
+    row = kernel_row(kernel, 300_000 if quick else 3_000_000, env="Humanoid stabilisation")
+    yield {**row, "build_s": round(build_s, 3)}
     config = LearnerConfig(algo="qlambda", alpha=0.1, gamma=0.9, epsilon=0.15, lam=0.3)
-    episodes = 20 if quick else 100
-    compile_s, _ = timed(lambda: run_session(kernel, config, seed=0, episodes=1))
-    seconds, result = timed(lambda: run_session(kernel, config, seed=1, episodes=episodes))
-    n = int(result.metrics["steps"].sum())
-    yield {
-        "bench": "learner_steps", "learner": "q(lambda)", "env": "Humanoid stabilisation",
-        "impl": "compiled", "steps": n, "seconds": round(seconds, 4),
-        "steps_per_s": round(n / seconds), "compile_s": round(compile_s, 3),
-        "goals_per_episode": round(float(result.metrics["goals"].mean()), 3),
-    }
-
+    yield learner_row(kernel, config, 20 if quick else 100, learner="q(lambda)",
+                      env="Humanoid stabilisation")
     env = HumanoidStabilizationEnv()
-    gym_steps = 20_000 if quick else 200_000
-    actions = np.random.default_rng(0).integers(0, 7, size=gym_steps)
-
-    def loop() -> int:
-        env.reset(seed=0)
-        for a in actions:
-            _, _, term, trunc, _ = env.step(int(a))
-            if term or trunc:
-                env.reset()
-        return gym_steps
-
-    env.reset(seed=0)
-    for a in actions[:10]:  # warm-up
-        env.step(int(a))
-    seconds, _ = timed(loop)
-    yield {
-        "bench": "gym_steps", "env": "tlharl/HumanoidStabilization-v0",
-        "impl": "python-loop+gymnasium", "steps": gym_steps, "seconds": round(seconds, 4),
-        "steps_per_s": round(gym_steps / seconds),
-    }
+    yield face_row(env, 20_000 if quick else 200_000, env="tlharl/HumanoidStabilization-v0")
 
     robot = HumanoidMujoco()  # the shipped robot, as the default kernel
     opts = env.options

@@ -11,9 +11,9 @@ from collections.abc import Iterator
 
 import gymnasium as gym
 
-from tlharl.bench.timing import machine, timed
+from tlharl.bench.timing import learner_row, machine, timed
 from tlharl.envs.frozenlake import make_kernel
-from tlharl.learn import LearnerConfig, run_session, run_session_gym
+from tlharl.learn import LearnerConfig, run_session_gym
 
 CONFIGS = {
     "q-learning": LearnerConfig(algo="q", alpha=0.1, gamma=0.99, epsilon=0.1),
@@ -30,14 +30,8 @@ def run(quick: bool = False) -> Iterator[dict]:
     episodes = 20_000 if quick else 200_000
     py_episodes = 200 if quick else 2_000
     for name, config in CONFIGS.items():
-        compile_s, _ = timed(lambda c=config: run_session(kernel, c, seed=0, episodes=2))
-        seconds, result = timed(lambda c=config: run_session(kernel, c, seed=1, episodes=episodes))
-        steps = int(result.metrics["steps"].sum())
-        yield {
-            "bench": "learner_steps", "learner": name, "impl": "compiled",
-            "env": "FrozenLake 8x8 slippery", "steps": steps, "seconds": round(seconds, 4),
-            "steps_per_s": round(steps / seconds), "compile_s": round(compile_s, 3),
-        }
+        yield learner_row(kernel, config, episodes, learner=name,
+                          env="FrozenLake 8x8 slippery")
         env = gym.make("FrozenLake-v1", map_name="8x8", is_slippery=True)
         run_session_gym(env, config, seed=0, episodes=2)
         seconds, result = timed(

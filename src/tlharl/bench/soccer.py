@@ -21,11 +21,11 @@ from collections.abc import Iterator
 import numpy as np
 from numba import njit
 
-from tlharl.bench.timing import timed
+from tlharl.bench.timing import face_row, learner_row, timed
 from tlharl.envs.base import FLAG_GOAL, FLAG_TERMINATED, FLAG_TRUNCATED
 from tlharl.envs.soccer import Soccer2DEnv, make_kernel, reset, step
 from tlharl.envs.soccer_physics import S_CYCLE
-from tlharl.learn import LearnerConfig, run_session
+from tlharl.learn import LearnerConfig
 from tlharl.rng import new_rng, randint
 
 
@@ -69,35 +69,6 @@ def run(quick: bool = False) -> Iterator[dict]:
     }
 
     config = LearnerConfig(algo="q", alpha=0.1, gamma=0.95, epsilon=0.1)
-    n_episodes = 2_000 if quick else 20_000
-    compile_s, _ = timed(lambda: run_session(kernel, config, seed=0, episodes=1))
-    seconds, result = timed(lambda: run_session(kernel, config, seed=1, episodes=n_episodes))
-    n = int(result.metrics["steps"].sum())
-    yield {
-        "bench": "learner_steps", "learner": "q-learning", "env": kernel.name,
-        "episodes": n_episodes, "steps": n, "seconds": round(seconds, 4),
-        "steps_per_s": round(n / seconds), "episodes_per_s": round(n_episodes / seconds),
-        "compile_s": round(compile_s, 3),
-        "goal_rate_last_10pct": round(
-            float(result.metrics["goals"][-n_episodes // 10 :].mean()), 3
-        ),
-    }
-
-    env = Soccer2DEnv()
-    gym_steps = 5_000 if quick else 30_000
-    actions = np.random.default_rng(0).integers(0, 3, size=gym_steps)
-    env.reset(seed=0)
-
-    def loop() -> None:
-        env.reset(seed=1)
-        for a in actions:
-            _, _, terminated, truncated, _ = env.step(int(a))
-            if terminated or truncated:
-                env.reset()
-
-    seconds, _ = timed(loop)
-    yield {
-        "bench": "gym_steps", "env": "tlharl/Soccer2D-v0", "impl": "Gymnasium face, Python loop",
-        "steps": gym_steps, "seconds": round(seconds, 4),
-        "steps_per_s": round(gym_steps / seconds),
-    }
+    yield learner_row(kernel, config, 2_000 if quick else 20_000, learner="q-learning",
+                      env=kernel.name)
+    yield face_row(Soccer2DEnv(), 5_000 if quick else 30_000, env="tlharl/Soccer2D-v0")

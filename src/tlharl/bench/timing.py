@@ -1,11 +1,26 @@
-"""Small timing helpers shared by the benchmark modules."""
+"""Timing helpers shared by the benchmark modules: one measurement each, as a dict.
+
+Each helper runs once to compile (its time reported as ``compile_s``),
+warms up, then times the measured run with ``time.perf_counter``.
+"""
 
 from __future__ import annotations
 
+import os
 import platform
 import time
 from collections.abc import Callable
 from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numba import njit
+
+from tlharl.envs.base import FLAG_GOAL, FLAG_TERMINATED, FLAG_TRUNCATED, KernelSpec
+from tlharl.learn import LearnerConfig, run_session
+from tlharl.rng import new_rng, randint
+
+_ENDS = FLAG_TERMINATED | FLAG_TRUNCATED
 
 
 def timed(fn: Callable[[], Any]) -> tuple[float, Any]:
@@ -17,11 +32,72 @@ def timed(fn: Callable[[], Any]) -> tuple[float, Any]:
 
 def machine() -> dict[str, Any]:
     """A short description of the machine, for the benchmark's first line."""
-    import os
-
     return {
         "python": platform.python_version(),
         "processor": platform.processor() or platform.machine(),
         "cpus": os.cpu_count(),
         "system": f"{platform.system()} {platform.release()}",
     }
+
+
+@njit
+def random_drive(reset, step, params, state, rng, steps, n_actions, max_steps):
+    """``steps`` uniformly random actions through a kernel, starting a new episode when
+    one ends (terminated, truncated or ``max_steps``); returns the goals reached."""
+    reset(params, state, rng)
+    goals = 0
+    t = 0
+    for _ in range(steps):
+        _, _, flags = step(params, state, randint(rng, n_actions), rng)
+        t += 1
+        if flags & FLAG_GOAL:
+            goals += 1
+        if (flags & _ENDS) or t >= max_steps:
+            reset(params, state, rng)
+            t = 0
+    return goals
+
+
+def kernel_row(kernel: KernelSpec, steps: int, **fields: Any) -> dict[str, Any]:
+    """Random-action throughput of a compiled kernel (``bench: kernel_steps``)."""
+    state = np.zeros(kernel.state_size)
+    args = (kernel.reset, kernel.step, kernel.params, state)
+    n, limit = kernel.n_actions, kernel.max_steps
+    compile_s, _ = timed(lambda: random_drive(*args, new_rng(0, 1), 1, n, limit))
+    random_drive(*args, new_rng(1, 1), 10_000, n, limit)  # warm-up
+    seconds, goals = timed(lambda: random_drive(*args, new_rng(2, 1), steps, n, limit))
+    return {"bench": "kernel_steps", **fields, "impl": "compiled", "steps": steps,
+            "seconds": round(seconds, 4), "steps_per_s": round(steps / seconds),
+            "compile_s": round(compile_s, 3), "goals": int(goals)}
+
+
+def learner_row(kernel: KernelSpec, config: LearnerConfig, episodes: int,
+                **fields: Any) -> dict[str, Any]:
+    """Throughput of one learner in the compiled engine (``bench: learner_steps``)."""
+    compile_s, _ = timed(lambda: run_session(kernel, config, seed=0, episodes=1))
+    seconds, result = timed(lambda: run_session(kernel, config, seed=1, episodes=episodes))
+    n = int(result.metrics["steps"].sum())
+    return {"bench": "learner_steps", **fields, "impl": "compiled", "episodes": episodes,
+            "steps": n, "seconds": round(seconds, 4), "steps_per_s": round(n / seconds),
+            "compile_s": round(compile_s, 3),
+            "goals_per_episode": round(float(result.metrics["goals"].mean()), 3)}
+
+
+def face_row(gym_env: gym.Env, steps: int, **fields: Any) -> dict[str, Any]:
+    """Random-action throughput of a Gymnasium env stepped from Python (``bench: gym_steps``).
+
+    The actions come from a seeded NumPy generator drawn before the timing.
+    """
+    actions = np.random.default_rng(0).integers(0, int(gym_env.action_space.n), size=steps)
+
+    def loop() -> None:
+        gym_env.reset(seed=0)
+        for a in actions:
+            _, _, terminated, truncated, _ = gym_env.step(int(a))
+            if terminated or truncated:
+                gym_env.reset()
+
+    loop()  # warm-up (compiles the kernel behind a tlharl face)
+    seconds, _ = timed(loop)
+    return {"bench": "gym_steps", **fields, "impl": "python-loop+gymnasium", "steps": steps,
+            "seconds": round(seconds, 4), "steps_per_s": round(steps / seconds)}
