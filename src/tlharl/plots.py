@@ -20,6 +20,7 @@ salt so that the same data give the same bytes.
 from __future__ import annotations
 
 import re
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -94,6 +95,11 @@ def _new_figure(width: float = 7.0, height: float = 4.2) -> tuple[Figure, Axes]:
     return fig, ax
 
 
+def _wrap(title: str, width: int = 78) -> str:
+    """A long title broken into lines that fit the figure's width."""
+    return "\n".join(textwrap.wrap(title, width)) or title
+
+
 def save_figure(fig: Figure, stem: str | Path, formats: Sequence[str] = FORMATS) -> list[Path]:
     """Write ``fig`` to ``stem.png`` / ``stem.svg`` atomically; return the paths."""
     formats = _check_formats(formats)
@@ -156,7 +162,7 @@ def learning_curve_figure(
         note.append(f"moving average over {window} episodes")
     sessions = ", ".join(sorted({str(n) for n in n_sessions}))
     head = title or f"Learning curves: mean of {sessions} sessions"
-    ax.set_title(head + ("\n" + "; ".join(note) if note else ""), fontsize=10)
+    ax.set_title(_wrap(head) + ("\n" + "; ".join(note) if note else ""), fontsize=10)
     ax.legend(loc="best", fontsize=9)
     return fig
 
@@ -217,7 +223,7 @@ def t_curve_figure(
     sub = f"above the dotted line: {name_a} significantly better"
     if window and window > 1:
         sub += f"; moving average over {window} episodes"
-    ax.set_title(head + "\n" + sub, fontsize=10)
+    ax.set_title(_wrap(head) + "\n" + sub, fontsize=10)
     ax.legend(loc="best", fontsize=9)
     return fig
 
