@@ -42,24 +42,25 @@ from tlharl.rng import randint, uniform
 def greedy_action(q, s, rng):
     """argmax_a Q̂(s, a), ties broken uniformly at random.
 
-    Draws from ``rng`` only when there is a tie.
+    One pass finds the maximum and how many actions reach it; only a tie
+    costs a draw from ``rng`` and a second pass.
     """
     n_actions = q.shape[1]
     best = q[s, 0]
+    best_a = 0
     count = 1
     for a in range(1, n_actions):
         v = q[s, a]
         if v > best:
             best = v
+            best_a = a
             count = 1
         elif v == best:
             count += 1
     if count == 1:
-        for a in range(n_actions):
-            if q[s, a] == best:
-                return a
+        return best_a
     pick = randint(rng, count)
-    for a in range(n_actions):
+    for a in range(best_a, n_actions):
         if q[s, a] == best:
             if pick == 0:
                 return a
@@ -136,7 +137,7 @@ def select_action(q, s, suggested_action, hp, opts, rng):
     elif opts[OPT_HEURISTIC] == 1 and suggested_action >= 0:
         a = heuristic_greedy_action(q, s, suggested_action, hp, opts, rng)
     else:
-        a = greedy_action(q, s, rng)
+        return greedy_action(q, s, rng), True
     return a, is_greedy(q, s, a)
 
 
@@ -237,7 +238,7 @@ def trace_update(q, s, a, delta, hp, opts, trace_keys, trace_vals, trace_pos, tr
     return largest
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def q_learning_step(
     q, s, a, greedy, reward, s_next, bootstrap, hp, opts,
     trace_keys, trace_vals, trace_pos, trace_count,
@@ -250,7 +251,7 @@ def q_learning_step(
     return q_update(q, s, a, reward, s_next, bootstrap, hp)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def q_lambda_step(
     q, s, a, greedy, reward, s_next, bootstrap, hp, opts,
     trace_keys, trace_vals, trace_pos, trace_count,
