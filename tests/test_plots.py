@@ -52,12 +52,14 @@ def test_t_curve_data_and_threshold(direction):
     fig = plots.t_curve_figure(a, b, name_a="A1", name_b="A0", direction=direction, alpha=0.01)
     ax = fig.axes[0]
     lines = ax.get_lines()
-    assert len(lines) == 2  # T and the dotted threshold
+    assert len(lines) == 3  # T, the dotted threshold and its two-sided mirror
     w = stats.welch(a, b) if direction == "higher" else stats.welch(b, a)
     np.testing.assert_allclose(lines[0].get_ydata(), w.t)
     np.testing.assert_allclose(lines[1].get_ydata(), stats.critical_value(w.df, 0.01, "two"))
     assert lines[1].get_linestyle() == ":"
     assert "1 % significance (two-sided)" in lines[1].get_label()
+    # two-sided: the lower threshold (B significantly better) is drawn too
+    np.testing.assert_allclose(lines[2].get_ydata(), -lines[1].get_ydata())
     assert ax.get_ylabel() == "Welch's T (Eq. 8)"
 
 
@@ -99,3 +101,9 @@ def test_bad_input():
 def test_slug():
     assert plots.slug("TLHAQ(λ) λ=0.9") == "tlhaq-l-l-0-9"
     assert plots.slug("***") == "figure"
+
+
+def test_t_curve_one_sided_draws_one_threshold():
+    c = _curves(2, sessions=10, episodes=5)
+    fig = plots.t_curve_figure(c["A1"], c["A0"], name_a="x", name_b="y", sided="one")
+    assert len(fig.axes[0].get_lines()) == 2

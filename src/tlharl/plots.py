@@ -217,10 +217,14 @@ def t_curve_figure(
         episodes, crit, color="k", ls=":", lw=1.4,
         label=f"threshold at {alpha * 100:g} % significance ({side})",
     )
+    if sided == "two":  # the other side of the two-sided test: B significantly better
+        ax.plot(episodes, -crit, color="k", ls=":", lw=1.0, alpha=0.6)
     ax.set_xlabel("episode")
     ax.set_ylabel("Welch's T (Eq. 8)")
     head = title or f"Welch's t-test: {name_a} vs {name_b}"
     sub = f"above the dotted line: {name_a} significantly better"
+    if sided == "two":
+        sub += f"; below the lower one: {name_b}"
     if window and window > 1:
         sub += f"; moving average over {window} episodes"
     ax.set_title(_wrap(head) + "\n" + sub, fontsize=10)
