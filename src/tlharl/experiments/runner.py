@@ -28,7 +28,6 @@ import socket
 import sys
 import threading
 import time
-import zlib
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,7 +43,7 @@ from tlharl.experiments.store import ResultStore
 from tlharl.rng import mix_seed, session_seed
 
 BACKENDS = ("serial", "processes", "ray")
-#: Seed stream of the heuristic providers: provider seed = mix_seed(base, stream, crc32(key)).
+#: Seed stream of the heuristic providers: provider seed = mix_seed(base, stream).
 PROVIDER_STREAM = 0x48_45_55_52  # "HEUR"
 
 
@@ -332,9 +331,15 @@ def check_runnable(spec: ExperimentSpec) -> KernelSpec:
     return kernel
 
 
-def provider_seed(spec: ExperimentSpec, key: str) -> int:
-    """The seed handed to a heuristic provider (equal sources share it, and their table)."""
-    return mix_seed(spec.seed, PROVIDER_STREAM, zlib.crc32(key.encode()))
+def provider_seed(spec: ExperimentSpec) -> int:
+    """The seed handed to every heuristic provider of an experiment.
+
+    One seed for all of them, so providers that learn the same source task
+    (the Acrobot's case base applied to the Hip and to the Ankle, or in the
+    λ sweep) learn it once and share one case base, as in the paper; the
+    tables still differ by provider and options.
+    """
+    return mix_seed(spec.seed, PROVIDER_STREAM)
 
 
 def _suggestions(
@@ -347,7 +352,7 @@ def _suggestions(
             continue
         table = store.load_heuristic(key)
         if table is None or table.shape != (kernel.n_states,):
-            seed = provider_seed(spec, key)
+            seed = provider_seed(spec)
             _, workdir = store.heuristic_paths(key)
             try:
                 table = compute_suggestions(

@@ -5,7 +5,8 @@ task and builds a case base (Algorithm 3, steps 1–2) stores the case base,
 the mappings and a summary of the source run in the experiment's work
 folder. A later run with the same recipe (the options and seed that built
 it) loads the stored case base instead of learning the source again; a
-different recipe rebuilds it.
+different recipe rebuilds it. Within one process a recipe is learned once and
+copied into every folder that asks for it.
 """
 
 from __future__ import annotations
@@ -20,6 +21,10 @@ from tlharl.cbr.io import load_case_base, save_case_base
 from tlharl.errors import FileFormatError
 from tlharl.files import write_text
 
+#: Case bases built in this process, by (name, canonical recipe): several providers of one
+#: run (the Hip and the Ankle, the λ sweep) reuse one source learning.
+_BUILT: dict[tuple[str, str], tuple[CaseBase, dict[str, Any]]] = {}
+
 
 def _canonical(recipe: dict[str, Any]) -> str:
     return json.dumps(recipe, sort_keys=True, default=str)
@@ -31,7 +36,8 @@ def cached_case_base(
     """The case base ``name`` built by ``build()`` for ``recipe``, from ``workdir`` if stored.
 
     ``build`` returns the case base and a JSON-able summary of how it was made
-    (source episodes, stabilisation episode, ...). Both are written to
+    (source episodes, stabilisation episode, ...); it runs at most once per
+    process and recipe (another folder gets a copy). Both are written to
     ``workdir/<name>.json`` and ``workdir/<name>.source.json``; the recipe is
     kept in the summary and compared on the next call.
     """
@@ -45,8 +51,11 @@ def cached_case_base(
                 return load_case_base(cb_path), summary
         except (json.JSONDecodeError, FileFormatError, OSError):
             pass  # unreadable artefacts are rebuilt
-    case_base, summary = build()
-    summary = {**summary, "recipe": json.loads(_canonical(recipe))}
+    key = (name, _canonical(recipe))
+    if key not in _BUILT:
+        case_base, summary = build()
+        _BUILT[key] = case_base, {**summary, "recipe": json.loads(key[1])}
+    case_base, summary = _BUILT[key]
     save_case_base(case_base, cb_path)
     text = json.dumps(summary, indent=2, sort_keys=True, default=str)
     write_text(summary_path, text)
