@@ -113,3 +113,22 @@ def test_console_script_and_bench_output(tmp_path):
     measured = [r for r in rows if r["bench"] == "learner_steps"]
     assert {r["impl"] for r in measured} == {"compiled", "python-loop+gymnasium"}
     assert all(r["steps_per_s"] > 0 for r in measured)
+
+
+def test_learn_haql_with_a_suggestions_file(tmp_path):
+    from tlharl.envs.frozenlake import make_kernel
+
+    table = np.full(16, 2, dtype=np.int64)
+    table[3::4] = 1
+    np.savez(tmp_path / "h.npz", suggested=table)
+    target = tmp_path / "q.npz"
+    assert main(["learn", "tlharl/FrozenLake-v0", "--algo", "haql", "--episodes", "50",
+                 "--suggestions", str(tmp_path / "h.npz"), "--save", str(target),
+                 "--no-progress"]) == 0
+    q, _ = load_q(target)
+    expected = run_session(make_kernel("4x4"), LearnerConfig(algo="haql"), seed=0, episodes=50,
+                           suggested=table)
+    np.testing.assert_array_equal(q, expected.q)
+    np.savez(tmp_path / "bad.npz", suggested=np.zeros(3, dtype=np.int64))
+    assert main(["learn", "tlharl/FrozenLake-v0", "--algo", "haql", "--suggestions",
+                 str(tmp_path / "bad.npz"), "--save", str(target), "--no-progress"]) == 2
