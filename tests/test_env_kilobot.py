@@ -466,3 +466,12 @@ def test_q_learning_beats_random_actions():
     assert random_.mean() > 5  # a random walk already reaches the goal several times an episode
     t = stats.ttest_ind(learned, random_, equal_var=False, alternative="greater")
     assert t.pvalue < 0.01
+
+
+def test_forward_steps_never_move_backwards_even_with_large_noise():
+    kernel = make_kernel(**{**QUIET, "forward_noise": 1.0})
+    rng = new_rng(4, 1)
+    for _ in range(400):
+        state = pose_state(0.15, 0.05, 0.0)  # facing +x, far from walls and beacons
+        kernel.step(kernel.params, state, FORWARD, rng)
+        assert state[0] >= 0.15  # a noise draw below -1 leaves the robot where it is

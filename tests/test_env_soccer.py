@@ -540,3 +540,24 @@ def test_q_learning_beats_random_choice():
     r_random = random.metrics["return"][:, tail].mean(axis=1)
     assert stats.ttest_ind(r_learned, r_random, equal_var=False).pvalue < 1e-3
     assert r_learned.mean() > r_random.mean()
+
+
+def test_cycle_limit_truncates_even_at_a_decision():
+    """A decision reached at or after max_cycles ends the episode (truncated)."""
+    from tlharl.envs.soccer_physics import S_CYCLE, player_base
+
+    kernel = make_kernel(noise_scale=0.0)
+    state = np.zeros(kernel.state_size)
+    rng = new_rng(1, 1)
+    kernel.reset(kernel.params, state, rng)
+    learner, opponent = player_base(0), player_base(4)
+    state[opponent] = state[learner] + 4.0  # close enough that "hold" shields every cycle
+    state[opponent + 1] = state[learner + 1]
+    limit = int(kernel.max_steps)
+    state[S_CYCLE] = limit - 2
+    for _ in range(10):
+        _, _, flags = kernel.step(kernel.params, state, HOLD, rng)
+        if flags & (FLAG_TRUNCATED | FLAG_TERMINATED):
+            break
+    assert flags & (FLAG_TRUNCATED | FLAG_TERMINATED)
+    assert state[S_CYCLE] <= limit

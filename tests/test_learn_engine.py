@@ -147,3 +147,31 @@ def test_blocks_of_episodes_give_the_same_session():
     np.testing.assert_array_equal(whole.q, blocks.q)
     for name in whole.metrics:
         np.testing.assert_array_equal(whole.metrics[name], blocks.metrics[name])
+
+
+def test_both_loops_refuse_a_wrong_q_table_and_out_of_range_states():
+    kernel = make_kernel("4x4", is_slippery=False)
+    config = LearnerConfig()
+    env = gym.make("FrozenLake-v1", is_slippery=False)
+    for bad in (np.zeros((4, 4)), np.zeros((16, 4), dtype=np.float32),
+                np.asfortranarray(np.zeros((16, 4)))):
+        with pytest.raises(ConfigError, match="q must be"):
+            run_session(kernel, config, seed=0, episodes=1, q=bad)
+        with pytest.raises(ConfigError, match="q must be"):
+            run_session_gym(env, config, seed=0, episodes=1, q=bad)
+    with pytest.raises(EnvironmentSpecError, match="outside"):
+        run_session_gym(env, config, seed=0, episodes=1, discretiser=lambda obs: obs + 100,
+                        n_states=16)
+
+
+def test_the_environment_limit_holds_in_both_loops():
+    kernel = make_kernel("4x4", is_slippery=True, max_steps=20)
+    config = LearnerConfig(epsilon=0.5, max_steps=50)  # asks for more than the env allows
+    compiled = run_session(kernel, config, seed=2, episodes=200)
+    env = gym.make("tlharl/FrozenLake-v0", map_name="4x4", is_slippery=True, max_steps=20)
+    python = run_session_gym(env, config, seed=2, episodes=200)
+    assert compiled.metrics["steps"].max() == 20
+    np.testing.assert_array_equal(compiled.metrics["steps"], python.metrics["steps"])
+    np.testing.assert_array_equal(compiled.q, python.q)
+    shorter = run_session(kernel, LearnerConfig(epsilon=0.5, max_steps=5), seed=2, episodes=50)
+    assert shorter.metrics["steps"].max() == 5

@@ -465,8 +465,9 @@ def make_kernel(
     2.8 s⁻¹ and 1.9 s⁻¹ in the book model) is recoverable only from a few
     hundredths of a radian, far inside one cell of any grid a tabular
     learner can fill, so "keep it there" cannot mean "hold it indefinitely"
-    for the paper's Q(λ). The default region -- both links within 0.6 rad
-    (34°) of the upright line, link 1 slower than 2 rad/s and the elbow
+    for the paper's Q(λ). The default region -- link 1 within 0.6 rad (34°)
+    of the upright line and the elbow bent by at most 0.6 rad (so link 2
+    within 1.2 rad of vertical), link 1 slower than 2 rad/s and the elbow
     slower than 4 rad/s -- is the state "up and nearly still" in which a
     balancing controller would take over. An energy-pumping controller
     (bang-bang ``τ = sign((E_up − E) θ̇2)``) reaches it from rest in 80

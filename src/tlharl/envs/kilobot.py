@@ -17,7 +17,7 @@ Motion model (one *step* = one action):
 
 * ``0`` **stay**: no motion for ``step_time`` seconds.
 * ``1`` **move forward** (both vibration motors) for ``step_time`` seconds:
-  the centre advances ``forward_speed * f_v * step_time * (1 + forward_noise * N)``
+  the centre advances ``forward_speed * f_v * step_time * (1 + max(-1, forward_noise * N))``
   along the heading ``theta + delta / 2``, and the heading ends at
   ``theta + delta`` with ``delta = heading_noise * N`` (the drift of an
   imperfectly calibrated robot).
@@ -322,7 +322,9 @@ def kilobot_step(params, state, action, rng):
     """One action (stay, forward, turn right 45 deg, turn left 45 deg); see the module doc."""
     hit = False
     if action == FORWARD:
-        length = params[_V] * state[_FV] * params[_DT] * (1.0 + params[_FNOISE] * normal(rng))
+        # a Kilobot cannot move backwards: a noise draw below -1 leaves it where it is
+        noise = max(-1.0, params[_FNOISE] * normal(rng))
+        length = params[_V] * state[_FV] * params[_DT] * (1.0 + noise)
         delta = params[_HNOISE] * normal(rng)
         hit = _forward(params, state, length, state[_TH] + 0.5 * delta)
         state[_TH] = (state[_TH] + delta) % (2.0 * math.pi)

@@ -382,6 +382,8 @@ def step(params, state, action, rng):
             state[S_DEC_PLAYER] = dec
             state[S_POSS] = 1.0
             state[S_RECEIVER] = -1.0
+            if state[S_CYCLE] >= max_cycles:  # the cycle limit holds at a decision too
+                flags |= FLAG_TRUNCATED
             return observe(params, state, dec), reward, flags
         if state[S_CYCLE] >= max_cycles:
             return observe(params, state, _nearest_learner(params, state, -2)), reward, (

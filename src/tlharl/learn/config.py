@@ -93,7 +93,8 @@ class LearnerConfig:
         trace_cutoff: traces below this value are dropped from the sparse
             trace set (their remaining effect on Q̂ is below α·|δ|·cutoff).
             0 keeps every trace until the episode ends or a cut.
-        max_steps: step limit of an episode; ``None`` uses the environment's.
+        max_steps: step limit of an episode, at most the environment's own; ``None``
+            uses the environment's.
     """
 
     algo: str = "q"

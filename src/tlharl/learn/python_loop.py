@@ -25,7 +25,13 @@ from tlharl.errors import EnvironmentSpecError
 from tlharl.learn.config import LearnerConfig
 from tlharl.learn.kernels import clear_traces, select_action, update_function
 from tlharl.learn.metrics import empty_metrics
-from tlharl.learn.session import SessionResult, initial_q, learner_rng, validate_suggested
+from tlharl.learn.session import (
+    SessionResult,
+    initial_q,
+    learner_rng,
+    validate_q,
+    validate_suggested,
+)
 from tlharl.learn.traces import TraceSet
 
 Discretiser = Callable[[Any], int]
@@ -74,8 +80,15 @@ def run_session_gym(
     if discretiser is not None and n_states is None:
         raise EnvironmentSpecError("a discretiser needs n_states")
     n_states, n_actions = discrete_sizes(env, n_states if discretiser is not None else None)
-    to_state = discretiser if discretiser is not None else int
-    q = initial_q(config, n_states, n_actions) if q is None else q
+    q = initial_q(config, n_states, n_actions) if q is None else validate_q(q, n_states, n_actions)
+
+    def to_state(obs: Any) -> int:
+        s = int(discretiser(obs)) if discretiser is not None else int(obs)
+        if not 0 <= s < n_states:
+            raise EnvironmentSpecError(f"state index {s} from the observation is outside "
+                                       f"[0, {n_states}); check the discretiser and n_states")
+        return s
+
     table = validate_suggested(suggested, n_states, n_actions)
     hp, opts = config.hyper_vector(), config.option_vector()
     update = update_function(config.uses_traces)

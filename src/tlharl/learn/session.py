@@ -56,6 +56,26 @@ def initial_q(config: LearnerConfig, n_states: int, n_actions: int) -> np.ndarra
     return np.full((n_states, n_actions), config.q0, dtype=np.float64)
 
 
+def validate_q(q: np.ndarray, n_states: int, n_actions: int) -> np.ndarray:
+    """A caller's Q̂ table, checked: float64, C-contiguous, writeable, ``(n_states, n_actions)``.
+
+    The compiled code indexes it without bounds checks, so a wrong table is
+    refused here rather than read or written past its end.
+    """
+    if (
+        not isinstance(q, np.ndarray)
+        or q.shape != (n_states, n_actions)
+        or q.dtype != np.float64
+        or not q.flags.c_contiguous
+        or not q.flags.writeable
+    ):
+        raise ConfigError(
+            f"q must be a writeable C-contiguous float64 array of shape ({n_states}, {n_actions}), "
+            f"got {getattr(q, 'dtype', type(q).__name__)} {getattr(q, 'shape', '')}"
+        )
+    return q
+
+
 def validate_suggested(suggested: np.ndarray | None, n_states: int, n_actions: int) -> np.ndarray:
     """The suggestion table as int64 of length ``n_states`` (−1 = none), checked."""
     if suggested is None:
@@ -94,11 +114,8 @@ class Session:
     ) -> None:
         if q is None:
             q = initial_q(config, kernel.n_states, kernel.n_actions)
-        elif q.shape != (kernel.n_states, kernel.n_actions) or q.dtype != np.float64:
-            raise ConfigError(
-                f"q must be float64 of shape ({kernel.n_states}, {kernel.n_actions}), "
-                f"got {q.dtype} {q.shape}"
-            )
+        else:
+            validate_q(q, kernel.n_states, kernel.n_actions)
         self.kernel = kernel
         self.config = config
         self.seed = seed
@@ -110,7 +127,9 @@ class Session:
         self._env_rng = environment_rng(seed)
         self._hp = config.hyper_vector()
         self._opts = config.option_vector()
-        self._max_steps = config.max_steps if config.max_steps is not None else kernel.max_steps
+        # the environment's limit holds; a learner may ask for shorter episodes (as under
+        # Gymnasium's TimeLimit, which the Python loop meets in the kernel's face)
+        self._max_steps = min(config.max_steps or kernel.max_steps, kernel.max_steps)
 
     def run(self, episodes: int) -> dict[str, np.ndarray]:
         """Run ``episodes`` more episodes; returns their metrics."""

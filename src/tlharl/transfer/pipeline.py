@@ -83,11 +83,12 @@ def learn_source(
     (same Q table, same generators), so stopping at episode N gives exactly
     the first N episodes of an uninterrupted session.
     """
-    session = Session(kernel, config, mix_seed(seed, 1))
+    session_seed_ = mix_seed(seed, 1)
+    session = Session(kernel, config, session_seed_)
     if episodes is not None:
         episodes = _positive("episodes", episodes)
         metrics = session.run(episodes)
-        return SourceRun(SessionResult(metrics=metrics, q=session.q, seed=int(seed)), None)
+        return SourceRun(SessionResult(metrics=metrics, q=session.q, seed=session_seed_), None)
     stab = stabilisation if stabilisation is not None else Stabilisation()
     chunk = _positive("chunk", chunk if chunk is not None else stab.window)
     parts: list[dict[str, np.ndarray]] = []
@@ -101,7 +102,7 @@ def learn_source(
         if stable is not None:
             break
     metrics = {name: np.concatenate([p[name] for p in parts]) for name in METRICS}
-    return SourceRun(SessionResult(metrics=metrics, q=session.q, seed=int(seed)), stable)
+    return SourceRun(SessionResult(metrics=metrics, q=session.q, seed=session_seed_), stable)
 
 
 def run_transfer(

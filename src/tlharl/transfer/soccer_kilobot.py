@@ -29,7 +29,9 @@ can perceive or act on correspond:
 * opponent: touching (3.3 cm) ↔ two players touching (0.6 m); the end of the
   infrared range (10 cm) ↔ the edge of Soccer 2D's last "near" bin (12 m by
   default), beyond which the source state only says "far", as the Kilobot's
-  "unknown" reading does (the Kilobot maps "unknown" to 10 cm).
+  "unknown" reading does. The Kilobot's features put "unknown" at 10 cm, so
+  it lands on the 12 m boundary itself, equidistant from the 7–12 m and the
+  > 12 m bin centres: retrieval's tie rule (the lower case index) decides.
 
 **Action mapping (Soccer → Kilobot), from what each action does to the two
 distances.** *Hold ball* keeps the player where it is, with the ball and the
