@@ -214,3 +214,33 @@ def test_welch_window_equals_welch_of_smoothed():
         stats.moving_average(a, 5), stats.moving_average(b, 5), equal_var=False
     )
     np.testing.assert_allclose(w.t, ref.statistic)
+
+
+def test_better_up_to_ignores_late_chance_hits_and_stops_at_a_reversal():
+    from tlharl.stats import better_up_to
+
+    mask = np.zeros(400, dtype=bool)
+    mask[:50] = True
+    mask[300] = True  # a lone chance hit long after the stretch
+    assert better_up_to(mask) == 49
+    mask[52] = True  # a short gap does not end the stretch
+    assert better_up_to(mask) == 52
+    reversed_ = np.zeros(400, dtype=bool)
+    reversed_[20] = True  # B significantly better at episode 21
+    assert better_up_to(mask, reversed_) == 19
+    late_start = np.zeros(400, dtype=bool)
+    late_start[100:200] = True
+    assert better_up_to(late_start) is None  # not "up to" if it does not open the run
+
+
+def test_better_up_to_is_rarely_supported_on_identical_groups():
+    from tlharl.report import Claim, evaluate_claim
+
+    rng = np.random.default_rng(11)
+    supported = 0
+    for _ in range(40):
+        results = {"A": rng.normal(size=(30, 400)), "B": rng.normal(size=(30, 400))}
+        claim = Claim(a="A", b="B", kind="better_up_to", paper_episode=200, metric="steps",
+                      direction="higher")
+        supported += evaluate_claim(claim, results).verdict == "supported"
+    assert supported <= 1

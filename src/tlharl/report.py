@@ -57,8 +57,9 @@ __all__ = [
 #: The kinds of claim :func:`evaluate_claim` can measure (episodes are 1-based):
 #: ``better_from``: A is significantly better than B at every episode from N to
 #: the last (Sect. 5.1, "better than HAQL from the 50th episode onwards");
-#: ``better_up_to``: the last episode N at which A is significantly better
-#: (Sect. 5.2, "statistically superior … up to the 200th episode");
+#: ``better_up_to``: the end N of the stretch of significance that opens the run
+#: (gaps of at most ``stats.UP_TO_MAX_GAP`` episodes, ending before B is ever
+#: significantly better; Sect. 5.2, "statistically superior … up to the 200th episode");
 #: ``better_throughout_first``: A is significantly better at every one of the
 #: first N episodes.
 CLAIM_KINDS = ("better_from", "better_up_to", "better_throughout_first")
@@ -248,7 +249,7 @@ def evaluate_claim(
         covered = slice(idx, None) if idx is not None else None
         supported = measured is not None and measured <= claim.paper_episode
     elif claim.kind == "better_up_to":
-        idx = stats.better_up_to(better)
+        idx = stats.better_up_to(better, worse)
         measured = None if idx is None else idx + 1
         covered = slice(idx, idx + 1) if idx is not None else None
         supported = measured is not None and measured >= claim.paper_episode

@@ -440,16 +440,46 @@ def better_from(mask: np.ndarray) -> int | None:
     return int(false[-1] + 1) if false.size else 0
 
 
-def better_up_to(mask: np.ndarray) -> int | None:
-    """The last episode index at which ``mask`` is True ("better up to episode N").
+#: Longest run of non-significant episodes that still counts as one stretch of
+#: "A better" in :func:`better_up_to`.
+UP_TO_MAX_GAP = 5
+
+
+def better_up_to(
+    mask: np.ndarray, reversed_mask: np.ndarray | None = None, max_gap: int = UP_TO_MAX_GAP
+) -> int | None:
+    """The last episode index of the stretch of significance that opens the run.
 
     Sect. 5.2: "statistically superior … up to the 200th episode. After that,
-    the results are statistically indistinguishable." ``None`` when no
-    episode is significant. Indices are 0-based.
+    the results are statistically indistinguishable." The stretch must start
+    within the first ``max_gap + 1`` episodes and goes on while no more than
+    ``max_gap`` consecutive episodes are not significant; it ends before the
+    first episode of ``reversed_mask`` (B significantly better). A lone
+    chance hit late in the run therefore does not count. ``None`` when there
+    is no such stretch. Indices are 0-based.
     """
     mask = _check_mask(mask)
-    true = np.flatnonzero(mask)
-    return int(true[-1]) if true.size else None
+    if isinstance(max_gap, bool) or not isinstance(max_gap, int | np.integer) or max_gap < 0:
+        raise ConfigError(f"max_gap must be an integer >= 0, got {max_gap!r}")
+    limit = mask.size
+    if reversed_mask is not None:
+        reversed_mask = _check_mask(reversed_mask)
+        if reversed_mask.shape != mask.shape:
+            raise ConfigError("reversed_mask must have the shape of mask")
+        rev = np.flatnonzero(reversed_mask)
+        if rev.size:
+            limit = int(rev[0])
+    last = None
+    gap = 0
+    for i in range(limit):
+        if mask[i]:
+            last = i
+            gap = 0
+        else:
+            gap += 1
+            if gap > max_gap:
+                break
+    return last
 
 
 def better_throughout_first(mask: np.ndarray) -> int:
