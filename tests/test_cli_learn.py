@@ -55,7 +55,8 @@ def test_learn_runs_any_discrete_gymnasium_env(tmp_path):
         (["learn", "CartPole-v1"], "not Discrete"),
         (["learn", "FrozenLake-v1", "--alpha", "0"], "alpha must be in (0, 1]"),
         (["learn", "FrozenLake-v1", "--gamma", "nan"], "gamma must be finite"),
-        (["learn", "FrozenLake-v1", "--episodes", "-3"], "--episodes must be >= 1"),
+        (["learn", "FrozenLake-v1", "--episodes", "-3"], "--episodes must be in [1, "),
+        (["learn", "FrozenLake-v1", "--seed", str(2**64)], "--seed must be in"),
         (["learn", "FrozenLake-v1", "--algo", "sarsa"], "invalid choice"),
         (["learn", "FrozenLake-v1", "-o", "novalue"], "KEY=VALUE"),
         (["learn", "FrozenLake-v1", "-o", "bogus=1"], "bad option"),
@@ -75,6 +76,9 @@ def test_bad_input_gives_one_line_and_exit_2(tmp_path, capsys, args, message):
 
 def test_unwritable_or_wrong_save_paths_are_refused_before_learning(tmp_path, capsys):
     assert main(["learn", "FrozenLake-v1", "--save", str(tmp_path / "no" / "q.npz")]) == 2
+    too_long = str(tmp_path / ("x" * 300 + ".npz"))
+    assert main(["learn", "FrozenLake-v1", "--episodes", "2", "--save", too_long,
+                 "--no-progress"]) == 2
     assert main(["learn", "FrozenLake-v1", "--save", str(tmp_path / "q.json")]) == 2
     if os.geteuid() != 0:  # root may write anywhere
         locked = tmp_path / "locked"

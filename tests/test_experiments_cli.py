@@ -118,3 +118,54 @@ def test_ctrl_c_keeps_finished_units_and_says_how_to_resume(spec_file, tmp_path,
     monkeypatch.setattr(reproduce_module, "run_experiment", interrupted)
     assert _run("reproduce", str(spec_file), "--out", str(tmp_path / "o"), "--no-progress") == 130
     assert "run the same command again to resume" in capsys.readouterr().err
+
+
+def _main_one_line(argv, capsys) -> str:
+    from tlharl.cli import main
+
+    code = main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith("tlharl: error:"), err
+    return err[0]
+
+
+def test_damaged_folders_give_one_line_errors(tmp_path, capsys):
+    from tlharl.cli import main
+
+    spec_file = tmp_path / "grid.toml"
+    spec_file.write_text(SPEC, encoding="utf-8")
+    out = tmp_path / "out"
+    assert main(["reproduce", str(spec_file), "--out", str(out), "--backend", "serial",
+                 "--no-progress"]) == 0
+    capsys.readouterr()
+    folder = out / "grid-cli"
+    # an unfinished experiment beside a finished one does not block the report
+    (out / "unfinished").mkdir()
+    (out / "unfinished" / "spec.json").write_text((folder / "spec.json").read_text())
+    assert main(["report", str(out)]) == 0
+    capsys.readouterr()
+    # a meta record that is not an object
+    (folder / "meta.json").write_text("[1]")
+    assert "meta record" in _main_one_line(["report", str(folder)], capsys)
+    assert "meta record" in _main_one_line(
+        ["reproduce", str(spec_file), "--out", str(out), "--backend", "serial", "--no-progress"],
+        capsys)
+
+
+def test_resume_refuses_a_heuristic_made_with_another_provider_seed(tmp_path, capsys):
+    import json
+
+    from tlharl.cli import main
+
+    spec_file = tmp_path / "grid.toml"
+    spec_file.write_text(SPEC, encoding="utf-8")
+    out = tmp_path / "out"
+    args = ["reproduce", str(spec_file), "--out", str(out), "--backend", "serial",
+            "--no-progress"]
+    assert main(args) == 0
+    capsys.readouterr()
+    record = next((out / "grid-cli" / "heuristics").glob("*.json"))
+    data = json.loads(record.read_text())
+    data["seed"] = data["seed"] + 1  # as made by a tlharl that seeded providers differently
+    record.write_text(json.dumps(data))
+    assert "provider seed" in _main_one_line(args, capsys)

@@ -349,3 +349,28 @@ def test_equal_heuristic_sources_share_one_table(tmp_path):
     run_experiment(spec.with_scale(sessions=1), tmp_path / "h", backend="serial", progress=False)
     assert len(list((tmp_path / "h" / "heuristics").glob("*.npy"))) == 1
     assert pq.read_table(tmp_path / "h" / "results.parquet").num_rows == 3 * 12
+
+
+def test_a_provider_error_leaves_no_folder_behind(tmp_path):
+    text = """
+name = "badprov"
+sessions = 2
+episodes = 3
+[env]
+id = "tlharl/FrozenLake-v0"
+[[algorithms]]
+name = "Q"
+algo = "q"
+[[algorithms]]
+name = "HAQL"
+algo = "haql"
+provider = "model-value-iteration"
+provider_options = { episodes = "many" }
+"""
+    out = tmp_path / "badprov"
+    with pytest.raises(SpecError, match="episodes"):
+        run_experiment(loads_spec(text, "badprov.toml"), out, backend="serial", progress=False)
+    assert not out.exists()
+    fixed = loads_spec(text.replace('"many"', "5"), "badprov.toml")
+    summary = run_experiment(fixed, out, backend="serial", progress=False)
+    assert summary.units_computed == 4

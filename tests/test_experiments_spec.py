@@ -264,3 +264,12 @@ def test_toml_writer_round_trips_through_tomllib(doc):
 def test_toml_writer_escapes_control_characters():
     doc = {"s": 'a"b\\c\n\t\x00\x7f\u00e9', "inf": float("inf"), "neg": float("-inf")}
     assert tomllib.loads(dumps(doc)) == doc
+
+
+def test_toml_writer_quotes_keys_with_a_trailing_newline():
+    import tomllib
+
+    from tlharl.experiments.toml_writer import dumps
+
+    doc = {"0\n": [{}], "a": {"b\n": 1}}
+    assert tomllib.loads(dumps(doc)) == doc

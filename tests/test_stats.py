@@ -244,3 +244,12 @@ def test_better_up_to_is_rarely_supported_on_identical_groups():
                       direction="higher")
         supported += evaluate_claim(claim, results).verdict == "supported"
     assert supported <= 1
+
+
+def test_constant_groups_are_exactly_degenerate():
+    from tlharl.stats import welch
+
+    w = welch(np.full((30, 1), 0.1), np.full((7, 1), 0.1))
+    assert w.t[0] == 0.0 and w.p_two[0] == 1.0  # equal constants: no difference at all
+    w = welch(np.full((30, 1), 0.1), np.full((7, 1), 0.2))
+    assert w.t[0] == -np.inf

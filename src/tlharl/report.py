@@ -796,20 +796,22 @@ def _existing_figures(
 
 
 def experiment_dirs(directory: str | Path) -> list[Path]:
-    """The experiment folders in ``directory``: itself, or its sub-folders holding results.
+    """The experiment folders in ``directory``: itself, or its sub-folders holding results
+    (sub-folders of runs that have not finished yet are passed over).
 
     Raises:
         FileFormatError: ``directory`` is no folder or holds no experiment folder.
     """
     from tlharl.errors import FileFormatError
-    from tlharl.experiments.store import SPEC_FILE
+    from tlharl.experiments.store import RESULTS_FILE, SPEC_FILE
 
     directory = Path(directory)
     if not directory.is_dir():
         raise FileFormatError(f"{directory}: no such folder")
     if (directory / SPEC_FILE).is_file():
         return [directory]
-    subs = sorted(p for p in directory.iterdir() if p.is_dir() and (p / SPEC_FILE).is_file())
+    subs = sorted(p for p in directory.iterdir() if p.is_dir() and (p / SPEC_FILE).is_file()
+                  and (p / RESULTS_FILE).is_file())  # an unfinished run has no results yet
     if not subs:
         raise FileFormatError(
             f"{directory}: no tlharl results here ({SPEC_FILE} neither in it nor in a sub-folder)"

@@ -362,6 +362,13 @@ def welch(a: np.ndarray, b: np.ndarray, window: int | None = None) -> Welch:
     na, nb = a.shape[0], b.shape[0]
     ma, mb = a.mean(axis=0), b.mean(axis=0)
     va, vb = a.var(axis=0, ddof=1), b.var(axis=0, ddof=1)
+    # A group whose sessions all agree has variance 0 and mean that value exactly; the
+    # floating-point mean and variance would leave rounding residues (~1e-33) that make
+    # T a rounding artefact.
+    for x, m, v in ((a, ma, va), (b, mb, vb)):
+        constant = np.ptp(x, axis=0) == 0.0
+        m[constant] = x[0, constant]
+        v[constant] = 0.0
     qa, qb = va / na, vb / nb
     se2 = qa + qb
     diff = ma - mb

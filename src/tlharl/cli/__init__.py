@@ -48,8 +48,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except TlharlError as error:
         sys.stderr.write(f"tlharl: error: {error}\n")
         return 2
-    except (FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError) as error:
-        sys.stderr.write(f"tlharl: error: {error.strerror}: {error.filename}\n")
+    except OSError as error:  # a path that cannot be used: missing, too long, a loop, no space
+        where = f": {error.filename}" if error.filename else ""
+        sys.stderr.write(f"tlharl: error: {error.strerror or error}{where}\n")
         return 2
     except KeyboardInterrupt:
         sys.stderr.write("tlharl: interrupted\n")

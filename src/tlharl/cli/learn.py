@@ -20,6 +20,7 @@ from tlharl import __version__
 from tlharl.cli.options import output_path, parse_option
 from tlharl.envs.resolve import kernel_of, make_env
 from tlharl.errors import ConfigError, FileFormatError
+from tlharl.experiments.spec import MAX_COUNT
 from tlharl.files import atomic_file
 from tlharl.learn import ALGORITHMS, LearnerConfig, run_session, run_session_gym
 from tlharl.learn.config import CUTS, HEURISTICS, TRACE_DECAYS, TRACE_KINDS
@@ -94,10 +95,10 @@ def _load_suggestions(path: str | None, n_states: int) -> np.ndarray | None:
 
 def run(args: argparse.Namespace) -> int:
     config = _config(args)
-    if args.episodes < 1:
-        raise ConfigError(f"--episodes must be >= 1, got {args.episodes}")
-    if args.seed < 0:
-        raise ConfigError(f"--seed must be >= 0, got {args.seed}")
+    if not 1 <= args.episodes <= MAX_COUNT:
+        raise ConfigError(f"--episodes must be in [1, {MAX_COUNT}], got {args.episodes}")
+    if not 0 <= args.seed < 2**63:
+        raise ConfigError(f"--seed must be in [0, 2**63 - 1], got {args.seed}")
     target = output_path(args.save, (".npz",))
     options = dict(args.env_option)
     env = make_env(args.env, **options)

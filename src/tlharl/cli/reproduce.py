@@ -13,14 +13,16 @@ import argparse
 import sys
 from pathlib import Path
 
+from tlharl.experiments.spec import MAX_COUNT
+
 
 def _positive(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
+    if not 1 <= value <= MAX_COUNT:
+        raise argparse.ArgumentTypeError(f"must be an integer in [1, {MAX_COUNT}], got {value}")
     return value
 
 

@@ -26,6 +26,7 @@ from tlharl.experiments.presets import PAPER_PRESETS, resolve_experiment
 from tlharl.experiments.runner import RunSummary, check_backend, check_runnable, run_experiment
 from tlharl.experiments.spec import ExperimentSpec
 from tlharl.experiments.store import ResultStore
+from tlharl.learn.metrics import METRICS
 
 #: Default output folders of a full and of a quick reproduction.
 DEFAULT_OUT = Path("results")
@@ -95,6 +96,9 @@ def check_claims(spec: ExperimentSpec) -> None:
                 )
         if claim.experiment not in (None, spec.name):
             raise SpecError(f"{where}: belongs to experiment {claim.experiment!r}")
+        if claim.metric is not None and claim.metric not in METRICS:
+            raise SpecError(f"{where}: unknown metric {claim.metric!r}; accepted: "
+                            f"{', '.join(METRICS)}")
 
 
 def preflight(specs: Sequence[ExperimentSpec], out: Path) -> None:

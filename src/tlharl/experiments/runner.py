@@ -23,6 +23,7 @@ from __future__ import annotations
 import inspect
 import json
 import os
+import shutil
 import signal
 import socket
 import sys
@@ -350,9 +351,16 @@ def _suggestions(
         key = algorithm.heuristic_key()
         if key is None or key in tables:
             continue
+        seed = provider_seed(spec)
         table = store.load_heuristic(key)
+        stored_seed = store.heuristic_provenance(key).get("seed") if table is not None else None
+        if table is not None and stored_seed != seed:
+            raise SpecError(
+                f"experiment {spec.name!r}: the stored heuristic of {algorithm.name!r} was made "
+                f"with provider seed {stored_seed}, this tlharl uses {seed}; resuming would mix "
+                "them. Use another --out folder"
+            )
         if table is None or table.shape != (kernel.n_states,):
-            seed = provider_seed(spec)
             _, workdir = store.heuristic_paths(key)
             try:
                 table = compute_suggestions(
@@ -429,8 +437,14 @@ def run_experiment(
     workers = check_backend(backend, address, workers)
     kernel = check_runnable(spec)
     t0 = time.perf_counter()
+    fresh = not Path(directory).exists()
     with ResultStore.open(directory, spec) as store:
-        suggestions = _suggestions(spec, kernel, store)
+        try:
+            suggestions = _suggestions(spec, kernel, store)
+        except BaseException:
+            if fresh:  # nothing ran: leave no folder that would block the corrected rerun
+                shutil.rmtree(directory, ignore_errors=True)
+            raise
         tasks = unit_tasks(spec, suggestions)
         todo = [t for t in tasks if not store.unit_done(t.algorithm_index, t.session)]
         resumed = len(tasks) - len(todo)

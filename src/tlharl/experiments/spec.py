@@ -98,6 +98,9 @@ _TOP_KEYS = (
 _ALGORITHM_KEYS = ("name", "algo", "provider", "provider_options", "params")
 _MAX_SEED = 2**63 - 1
 
+#: Largest session or episode count a spec accepts (a guard against typos like 10**12).
+MAX_COUNT = 10_000_000
+
 
 # --------------------------------------------------------------------------- helpers
 
@@ -158,11 +161,13 @@ class _Where:
             raise self.error(where, f"must be one of {', '.join(choices)}; got {value!r}")
         return value
 
-    def count(self, value: Any, where: str, minimum: int = 1) -> int:
+    def count(self, value: Any, where: str, minimum: int = 1, maximum: int = MAX_COUNT) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.error(where, f"must be an integer >= {minimum}, got {_kind(value)}")
         if value < minimum:
             raise self.error(where, f"must be an integer >= {minimum}, got {value}")
+        if value > maximum:
+            raise self.error(where, f"must be an integer <= {maximum}, got {value}")
         return value
 
     def plain(self, value: Any, where: str) -> Any:
@@ -315,7 +320,7 @@ class ExperimentSpec:
         description = w.string(top.get("description", ""), "description")
         sessions = w.count(top["sessions"], "sessions")
         episodes = w.count(top["episodes"], "episodes")
-        seed = w.count(top.get("seed", 0), "seed", minimum=0)
+        seed = w.count(top.get("seed", 0), "seed", minimum=0, maximum=2**63 - 1)
         if seed > _MAX_SEED:
             raise w.error("seed", f"must be <= 2**63 - 1, got {seed}")
         metric = w.string(top.get("metric", "return"), "metric", METRICS)

@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -104,11 +105,15 @@ def read_meta(directory: str | Path) -> dict[str, Any]:
     """The ``meta.json`` of an experiment folder (empty dict when absent)."""
     path = Path(directory) / META_FILE
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        meta = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         return {}
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise FileFormatError(f"{path}: unreadable: {exc}") from None
+    if not isinstance(meta, dict) or not isinstance(meta.get("runs", []), list):
+        raise FileFormatError(f"{path}: not a tlharl meta record (a JSON object with a list "
+                              "'runs'); delete the folder or use another --out")
+    return meta
 
 
 def read_results(directory: str | Path):
@@ -126,7 +131,11 @@ def read_results(directory: str | Path):
     missing = [c for c in KEY_COLUMNS if c not in table.column_names]
     if missing:
         raise FileFormatError(f"{path}: missing column(s) {', '.join(missing)}")
-    return table.to_pandas()
+    frame = table.to_pandas()
+    for name in frame.columns:
+        if name != "algorithm" and not pd.api.types.is_numeric_dtype(frame[name]):
+            raise FileFormatError(f"{path}: column {name!r} is not numeric ({frame[name].dtype})")
+    return frame
 
 
 # --------------------------------------------------------------------------- the store
@@ -265,6 +274,15 @@ class ResultStore:
             return None  # unreadable: recompute
         return table
 
+    def heuristic_provenance(self, key: str) -> dict[str, Any]:
+        """The provenance record stored beside a heuristic table (empty if unreadable)."""
+        path, _ = self.heuristic_paths(key)
+        try:
+            record = json.loads(path.with_suffix(".json").read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            return {}
+        return record if isinstance(record, dict) else {}
+
     def save_heuristic(self, key: str, table: np.ndarray, provenance: Mapping[str, Any]) -> None:
         path, _ = self.heuristic_paths(key)
         buf = _npy_bytes(np.ascontiguousarray(table, dtype=np.int64))
@@ -328,7 +346,12 @@ class ResultStore:
             for s in range(self.spec.sessions):
                 t = pq.read_table(self.unit_path(a, s))
                 tables.append(t.replace_schema_metadata(None))
-        merged = pa.concat_tables(tables).replace_schema_metadata(
+        try:
+            merged = pa.concat_tables(tables)
+        except pa.ArrowInvalid as exc:
+            raise FileFormatError(f"{self.units_dir}: unit files disagree on their columns "
+                                  f"({exc}); delete the folder or use another --out") from None
+        merged = merged.replace_schema_metadata(
             {
                 "tlharl.spec_digest": self._digest,
                 "tlharl.version": library_version(),
