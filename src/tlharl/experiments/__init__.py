@@ -1,13 +1,14 @@
 """Experiments: specs and presets, heuristic providers, the runner, the results store.
 
-``reproduce`` runs experiments (the paper's presets ``soccer-kilobot``,
-``acrobot-humanoid``, ``lambda-sweep``, or TOML specs) and writes results,
-figures and a report; ``run_experiment`` runs one spec into one folder.
+``tlharl.experiments.reproduce.reproduce`` runs experiments (the paper's
+presets ``soccer-kilobot``, ``acrobot-humanoid``, ``lambda-sweep``, or TOML
+specs) and writes results, figures and a report; ``run_experiment`` runs one
+spec into one folder. (The function is not re-exported here: its name is its
+module's.)
 """
 
 from tlharl.experiments.presets import PAPER_PRESETS, get_preset, preset_names
 from tlharl.experiments.providers import register_provider, registered_providers
-from tlharl.experiments.reproduce import reproduce
 from tlharl.experiments.runner import BACKENDS, run_experiment
 from tlharl.experiments.spec import ExperimentSpec, load_spec, loads_spec
 
@@ -21,6 +22,5 @@ __all__ = [
     "preset_names",
     "register_provider",
     "registered_providers",
-    "reproduce",
     "run_experiment",
 ]
