@@ -16,6 +16,10 @@ from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import IO
 
+import numpy as np
+
+from tlharl.errors import FileFormatError
+
 #: Prefix of the temporary files (folders that list their own files skip these).
 TMP_PREFIX = ".tmp-"
 
@@ -61,3 +65,30 @@ def write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     with atomic_file(path, text=True) as handle:
         handle.write(text)
+
+
+def read_npz(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
+    """Every array of an ``.npz`` file, read with ``allow_pickle=False`` (no code runs).
+
+    Raises:
+        FileFormatError: a missing, truncated or non-``.npz`` file, or an array that
+            would need unpickling (object arrays).
+    """
+    import zipfile
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileFormatError(f"{path}: no such file")
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            if not isinstance(archive, np.lib.npyio.NpzFile):
+                raise FileFormatError(f"{path}: not an .npz archive")
+            return {name: archive[name] for name in archive.files}
+    except FileFormatError:
+        raise
+    except ValueError as exc:  # object arrays (pickles) land here with allow_pickle=False
+        raise FileFormatError(f"{path}: unreadable array ({exc})".splitlines()[0]) from None
+    except (zipfile.BadZipFile, EOFError, OSError, KeyError) as exc:
+        raise FileFormatError(
+            f"{path}: truncated or not an .npz archive ({type(exc).__name__})"
+        ) from None

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import json
 import os
-import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -35,7 +34,7 @@ import numpy as np
 
 from tlharl.cbr.casebase import SCHEMA_VERSION, CaseBase
 from tlharl.errors import CaseBaseError, FileFormatError
-from tlharl.files import atomic_file
+from tlharl.files import atomic_file, read_npz
 
 FORMAT = "tlharl.casebase"
 #: Refuse to read case-base files larger than this (bytes); a guard against hostile input.
@@ -258,23 +257,10 @@ def _npz_strings(arrays: dict[str, np.ndarray], key: str, source: str) -> list[s
 
 def _load_npz(path: Path) -> CaseBase:
     source = str(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            if not isinstance(z, np.lib.npyio.NpzFile):
-                raise FileFormatError(f"{source}: not an .npz archive")
-            unknown = set(z.files) - _KEYS
-            if unknown:
-                raise FileFormatError(f"{source}: unknown arrays {sorted(unknown)}")
-            arrays = {k: z[k] for k in z.files}
-    except FileFormatError:
-        raise
-    except ValueError as exc:
-        # object arrays (pickles) land here with allow_pickle=False
-        raise FileFormatError(f"{source}: unreadable array ({exc})".splitlines()[0]) from None
-    except (zipfile.BadZipFile, EOFError, OSError, KeyError) as exc:
-        raise FileFormatError(
-            f"{source}: truncated or not an .npz archive ({type(exc).__name__})"
-        ) from None
+    arrays = read_npz(path)
+    unknown = set(arrays) - _KEYS
+    if unknown:
+        raise FileFormatError(f"{source}: unknown arrays {sorted(unknown)}")
     missing = _REQUIRED - set(arrays)
     if missing:
         raise FileFormatError(f"{source}: missing arrays {sorted(missing)}")

@@ -20,13 +20,13 @@ from __future__ import annotations
 import argparse
 import io
 import json
-import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from tlharl.errors import ConfigError, EnvironmentSpecError, FileFormatError
+from tlharl.learn.qfile import read_q_arrays
 
 _PLOT_FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 
@@ -125,30 +125,7 @@ def load_q_file(path: str | Path) -> dict[str, np.ndarray]:
     Raises:
         FileFormatError: missing, truncated, pickled or malformed file, or a bad ``q``.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise FileFormatError(f"{path}: no such file")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            if not isinstance(z, np.lib.npyio.NpzFile):
-                raise FileFormatError(f"{path}: not an .npz archive")
-            arrays = {k: z[k] for k in z.files}
-    except FileFormatError:
-        raise
-    except ValueError as exc:
-        raise FileFormatError(f"{path}: unreadable array ({exc})".splitlines()[0]) from None
-    except (zipfile.BadZipFile, EOFError, OSError, KeyError) as exc:
-        raise FileFormatError(
-            f"{path}: truncated or not an .npz archive ({type(exc).__name__})"
-        ) from None
-    if "q" not in arrays:
-        raise FileFormatError(f"{path}: no array 'q' (arrays: {sorted(arrays)})")
-    q = arrays["q"]
-    if q.ndim != 2 or q.dtype.kind != "f":
-        raise FileFormatError(f"{path}: q must be a 2-d float array, got {q.dtype} {q.shape}")
-    if not np.all(np.isfinite(q)):
-        raise FileFormatError(f"{path}: q holds NaN or infinite values")
-    return arrays
+    return read_q_arrays(path)
 
 
 def _optional_scalar(arrays: dict[str, np.ndarray], key: str) -> float | None:

@@ -21,7 +21,7 @@ from tlharl.cli.options import output_path, parse_option
 from tlharl.envs.resolve import kernel_of, make_env
 from tlharl.errors import ConfigError, FileFormatError
 from tlharl.experiments.spec import MAX_COUNT
-from tlharl.files import atomic_file
+from tlharl.files import atomic_file, read_npz
 from tlharl.learn import ALGORITHMS, LearnerConfig, run_session, run_session_gym
 from tlharl.learn.config import CUTS, HEURISTICS, TRACE_DECAYS, TRACE_KINDS
 from tlharl.learn.python_loop import discrete_sizes
@@ -76,17 +76,10 @@ def _config(args: argparse.Namespace) -> LearnerConfig:
 def _load_suggestions(path: str | None, n_states: int) -> np.ndarray | None:
     if path is None:
         return None
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            if "suggested" not in data.files:
-                raise FileFormatError(f"{path}: no integer array 'suggested'")
-            table = data["suggested"]
-    except FileFormatError:
-        raise
-    except FileNotFoundError:
-        raise FileFormatError(f"{path}: no such file") from None
-    except (ValueError, OSError) as error:
-        raise FileFormatError(f"{path}: not a readable .npz file ({error})") from None
+    arrays = read_npz(path)
+    if "suggested" not in arrays:
+        raise FileFormatError(f"{path}: no integer array 'suggested'")
+    table = arrays["suggested"]
     if table.shape != (n_states,):
         raise FileFormatError(f"{path}: 'suggested' must have shape ({n_states},), "
                               f"got {table.shape}")

@@ -11,13 +11,13 @@ never executes code.
 from __future__ import annotations
 
 import json
-import zipfile
 from pathlib import Path
 from typing import Any, BinaryIO
 
 import numpy as np
 
 from tlharl.errors import FileFormatError
+from tlharl.files import read_npz
 
 SCHEMA = "tlharl.qtable/1"
 
@@ -34,29 +34,28 @@ def save_q(handle: BinaryIO, q: np.ndarray, meta: dict[str, Any],
     np.savez_compressed(handle, **arrays)
 
 
-def load_q(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
-    """Read and validate a Q-table file; returns ``(q, meta)``."""
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            if "q" not in data.files:
-                raise FileFormatError(f"{path}: no array 'q' (not a tlharl Q-table file)")
-            q = data["q"]
-            meta_text = str(data["meta"][()]) if "meta" in data.files else "{}"
-    except FileFormatError:
-        raise
-    except FileNotFoundError:
-        raise FileFormatError(f"{path}: no such file") from None
-    except (ValueError, OSError, zipfile.BadZipFile, EOFError, KeyError) as error:
-        raise FileFormatError(f"{path}: not a readable .npz file ({error})") from None
+def read_q_arrays(path: str | Path) -> dict[str, np.ndarray]:
+    """Every array of a Q-table file, with ``q`` validated (2-d float64, finite)."""
+    arrays = read_npz(path)
+    if "q" not in arrays:
+        raise FileFormatError(f"{path}: no array 'q' (not a tlharl Q-table file)")
+    q = arrays["q"]
     if q.ndim != 2 or q.shape[0] < 1 or q.shape[1] < 1 or q.dtype != np.float64:
         raise FileFormatError(f"{path}: 'q' must be float64 of shape (n_states, n_actions), "
                               f"got {q.dtype} {q.shape}")
     if not np.all(np.isfinite(q)):
-        raise FileFormatError(f"{path}: 'q' holds non-finite values")
+        raise FileFormatError(f"{path}: 'q' holds non-finite values (NaN or infinity)")
+    return arrays
+
+
+def load_q(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
+    """Read and validate a Q-table file; returns ``(q, meta)``."""
+    arrays = read_q_arrays(path)
+    meta_text = str(arrays["meta"][()]) if "meta" in arrays else "{}"
     try:
         meta = json.loads(meta_text)
     except json.JSONDecodeError:
         raise FileFormatError(f"{path}: 'meta' is not valid JSON") from None
     if not isinstance(meta, dict):
         raise FileFormatError(f"{path}: 'meta' must be a JSON object")
-    return q, meta
+    return arrays["q"], meta
