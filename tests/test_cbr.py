@@ -357,3 +357,20 @@ def test_brute_force_in_chunks_matches_kdtree(monkeypatch):
     np.testing.assert_array_equal(ib, it)
     np.testing.assert_array_equal(ib, reference_nearest(cb.problems, x, np.ones(2)))
     np.testing.assert_array_equal(db, dt)
+
+
+def test_best_action_is_judged_among_tried_actions_only():
+    from tlharl.cbr.builders import best_actions, build_case_base
+
+    # rewards are negative: an untried action keeps q0 = 0 and would look best
+    q = np.array([[-0.9, 0.0, -0.8], [-0.5, 0.0, 0.0], [-0.3, -0.7, -0.1]])
+    tried = np.array([[1, 0, 1], [3, 0, 0], [2, 2, 2]])
+    best, eligible = best_actions(q, 0.0, tried > 0)
+    assert best[0] == 2 and eligible[0]  # -0.8 beats -0.9 among the tried
+    assert not eligible[1]  # one tried action: nothing to compare it with
+    assert best[2] == 2 and eligible[2]
+    cb = build_case_base(q, lambda s: np.asarray(s, dtype=float)[:, None], None,
+                         strategy="all", tried=tried)
+    assert list(cb.source_states) == [0, 2] and list(cb.actions) == [2, 2]
+    plain, _ = best_actions(q)
+    assert plain[0] == 1  # without visit counts the untried action would be stored

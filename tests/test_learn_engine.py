@@ -175,3 +175,15 @@ def test_the_environment_limit_holds_in_both_loops():
     np.testing.assert_array_equal(compiled.q, python.q)
     shorter = run_session(kernel, LearnerConfig(epsilon=0.5, max_steps=5), seed=2, episodes=50)
     assert shorter.metrics["steps"].max() == 5
+
+
+def test_visit_counts_match_the_steps_and_agree_between_loops():
+    kernel = make_kernel("4x4", is_slippery=False)
+    config = LearnerConfig(algo="qlambda", epsilon=0.3, lam=0.5)
+    compiled = run_session(kernel, config, seed=9, episodes=80)
+    python = run_session_gym(gym.make("FrozenLake-v1", is_slippery=False), config, seed=9,
+                             episodes=80)
+    assert compiled.visits.sum() == compiled.metrics["steps"].sum()
+    np.testing.assert_array_equal(compiled.visits, python.visits)
+    # terminal tiles (holes, goal) are never left, so they are never visited
+    assert compiled.visits[[5, 7, 11, 12, 15]].sum() == 0

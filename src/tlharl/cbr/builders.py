@@ -9,7 +9,8 @@ retrieved after the end of the learning phase".
 Rules implemented here:
 
 * a case's action is the state's best action ``argmax_a Q(s, a)``; among
-  actions tied for the best the lowest index is taken;
+  actions tied for the best the lowest index is taken; given the learner's
+  visit counts, best (and worst) are judged among the actions it tried;
 * a state whose actions all tie (``max Q - min Q <= tie_tol``, e.g. a state
   never updated since ``Q = q0``) has no best action distinct from its worst
   one and is skipped, so a stored action is never a worst action;
@@ -54,17 +55,33 @@ def _shuffle_prefix(items, k, rng):
         items[j] = t
 
 
-def best_actions(q: np.ndarray, tie_tol: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def best_actions(
+    q: np.ndarray, tie_tol: float = 0.0, tried: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Best action of every state and whether the state may hold a case.
 
     Returns ``(best, eligible)``: ``best[s]`` is the lowest action index with
     ``Q(s, a) = max_b Q(s, b)``; ``eligible[s]`` is false when
     ``max Q(s) - min Q(s) <= tie_tol`` (all actions tie), so that a stored
     action is always more than ``tie_tol`` better than the state's worst.
+
+    With ``tried`` (a boolean ``(n_states, n_actions)`` mask of the actions the
+    learner took), both the best and the worst are taken among the tried
+    actions only, and a state with fewer than two tried actions is not
+    eligible: an action never tried keeps ``Q = q0``, which says nothing of
+    its value (with negative rewards it would otherwise look best).
     """
     q = np.asarray(q, dtype=np.float64)
-    best = np.argmax(q, axis=1).astype(np.int64)  # first occurrence of the maximum
-    eligible = (q.max(axis=1) - q.min(axis=1)) > tie_tol
+    if tried is None:
+        best = np.argmax(q, axis=1).astype(np.int64)  # first occurrence of the maximum
+        eligible = (q.max(axis=1) - q.min(axis=1)) > tie_tol
+        return best, eligible
+    tried = np.asarray(tried, dtype=bool)
+    high = np.where(tried, q, -np.inf)
+    low = np.where(tried, q, np.inf)
+    best = np.argmax(high, axis=1).astype(np.int64)
+    with np.errstate(invalid="ignore"):
+        eligible = (tried.sum(axis=1) >= 2) & ((high.max(axis=1) - low.min(axis=1)) > tie_tol)
     return best, eligible
 
 
@@ -90,6 +107,7 @@ def build_case_base(
     seed: int = 0,
     strategy: str = "random",
     visited: np.ndarray | None = None,
+    tried: np.ndarray | None = None,
     q0: float = 0.0,
     tie_tol: float = 0.0,
     allow_fewer: bool = False,
@@ -111,6 +129,11 @@ def build_case_base(
         visited: visit counts or a boolean mask of length ``n_states`` for ``"visited"``;
             default: the states whose Q row differs anywhere from ``q0`` (updated at least
             once by the learner).
+        tried: visit counts or a boolean mask of shape ``(n_states, n_actions)``: the
+            actions the learner took (``SessionResult.visits``). Best and worst
+            actions are then judged among the tried ones only (:func:`best_actions`),
+            and with ``"visited"`` a state counts as visited when it was left at
+            least once.
         q0: the learner's initial Q value, for the default ``visited`` mask.
         tie_tol: Q values within this of each other count as tied (>= 0).
         allow_fewer: when fewer than ``n_cases`` states are eligible, return them all
@@ -137,11 +160,21 @@ def build_case_base(
         raise ConfigError(f"seed must be an integer >= 0, got {seed!r}")
     q = _check_q(q)
     n_states, n_actions = q.shape
-    best, eligible = best_actions(q, float(tie_tol))
+    if tried is not None:
+        tried = np.asarray(tried)
+        if tried.shape != (n_states, n_actions) or tried.dtype.kind not in "biu":
+            raise CaseBaseError(
+                f"tried must be counts or a mask of shape ({n_states}, {n_actions}), "
+                f"got {tried.dtype} {tried.shape}"
+            )
+        tried = tried > 0
+    best, eligible = best_actions(q, float(tie_tol), tried)
 
     pool_mask = eligible.copy()
     if strategy == "visited":
-        if visited is None:
+        if visited is None and tried is not None:
+            mask = tried.any(axis=1)
+        elif visited is None:
             mask = np.any(q != q0, axis=1)
         else:
             v = np.asarray(visited)

@@ -9,8 +9,10 @@
 
 ``Q.npz`` is what ``tlharl learn --save`` writes: an array ``q`` of shape
 ``(n_states, n_actions)`` (float64) plus metadata arrays (an optional
-``q0`` scalar is used for the ``visited`` strategy, an optional ``visits``
-array of per-state counts too). It is read with ``np.load(allow_pickle=False)``.
+``q0`` scalar is used for the ``visited`` strategy; ``visits``, the counts of
+each (state, action) that ``tlharl learn`` saves, makes best and worst actions
+be judged among the tried ones; per-state counts are accepted too). It is
+read with ``np.load(allow_pickle=False)``.
 Handlers raise :mod:`tlharl.errors` exceptions on bad input; the main
 command turns them into a one-line message and exit code 2.
 """
@@ -154,7 +156,10 @@ def run_build(args: argparse.Namespace) -> int:
             f"({kernel.n_states}, {kernel.n_actions})"
         )
     visits = arrays.get("visits")
-    if visits is not None and visits.shape != (kernel.n_states,):
+    tried = None
+    if visits is not None and visits.shape == (kernel.n_states, kernel.n_actions):
+        tried, visits = visits, visits.sum(axis=1)  # per (state, action), from tlharl learn
+    elif visits is not None and visits.shape != (kernel.n_states,):
         visits = None
     q0 = _optional_scalar(arrays, "q0")
     cb = build_from_kernel(
@@ -164,6 +169,7 @@ def run_build(args: argparse.Namespace) -> int:
         seed=args.seed,
         strategy=args.strategy,
         visited=visits,
+        tried=tried,
         q0=0.0 if q0 is None else q0,
         metadata={"source_env_id": args.env, "q_file": Path(args.q_file).name},
     )

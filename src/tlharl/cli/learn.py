@@ -115,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
             "episodes": args.episodes, "seed": args.seed, "engine":
             "compiled" if kernel is not None else "python", "tlharl_version": __version__}
     with atomic_file(target) as handle:
-        save_q(handle, result.q, meta, result.metrics)
+        save_q(handle, result.q, meta, result.metrics, visits=result.visits)
     _summary(args, config, result.metrics, result.q.shape, seconds, target)
     return 0
 

@@ -21,7 +21,7 @@ from tlharl.learn.kernels import clear_traces, select_action
 
 @njit
 def run_episodes(
-    reset, step, update, params, state, q, suggested, episodes, max_steps, hp, opts,
+    reset, step, update, params, state, q, visits, suggested, episodes, max_steps, hp, opts,
     learner_rng, env_rng, trace_keys, trace_vals, trace_pos, trace_count,
     out_steps, out_return, out_goals, out_events, out_terminated, out_delta,
 ):
@@ -30,7 +30,8 @@ def run_episodes(
     ``update`` is the learner's compiled update (``q_learning_step`` or
     ``q_lambda_step`` of :mod:`tlharl.learn.kernels`), so Numba specialises
     the loop for each learner as it does for each environment.
-    ``suggested[s]`` is the heuristic's action in state ``s`` (−1: none).
+    ``suggested[s]`` is the heuristic's action in state ``s`` (−1: none);
+    ``visits[s, a]`` counts the times each action was taken in each state.
     An episode ends when the environment terminates or truncates it, or
     after ``max_steps`` actions. Transitions flagged terminal or restart are
     not bootstrapped; a restart continues the episode from the new start.
@@ -46,6 +47,7 @@ def run_episodes(
         t = 0
         while t < max_steps:
             a, greedy = select_action(q, s, suggested[s], hp, opts, learner_rng)
+            visits[s, a] += 1
             s_next, reward, flags = step(params, state, a, env_rng)
             t += 1
             total += reward

@@ -97,6 +97,7 @@ def run_session_gym(
         spec = getattr(env, "spec", None)
         limit = getattr(spec, "max_episode_steps", None) or 100_000
     rng = learner_rng(seed)
+    visits = np.zeros((n_states, n_actions), dtype=np.int64)
     traces = TraceSet.empty(n_states, n_actions)
     metrics = empty_metrics(episodes)
     for episode in range(episodes):
@@ -106,6 +107,7 @@ def run_session_gym(
         total, goals, events, largest, t, terminated = 0.0, 0, 0, 0.0, 0, False
         while t < limit:
             a, greedy = select_action(q, s, table[s], hp, opts, rng)
+            visits[s, a] += 1
             obs, reward, term, trunc, info = env.step(int(a))
             s_next = to_state(obs)
             t += 1
@@ -137,4 +139,4 @@ def run_session_gym(
         metrics["max_delta_q"][episode] = largest
         if progress is not None:
             progress(1)
-    return SessionResult(metrics=metrics, q=q, seed=seed)
+    return SessionResult(metrics=metrics, q=q, seed=seed, visits=visits)

@@ -1,7 +1,8 @@
 """Q-table files: ``.npz`` with array ``q`` (n_states, n_actions) float64 and JSON metadata.
 
-The file holds only plain arrays — ``q``, ``q0`` (the initial value, so
-never-updated entries can be told apart), one ``metric_<name>`` array per
+The file holds only plain arrays — ``q``, ``q0`` (the initial value),
+``visits`` (how often each action was taken in each state, so that a case
+base can tell tried actions from untried ones), one ``metric_<name>`` array per
 per-episode metric, and ``meta``, a 0-d unicode array with a JSON object
 (environment, options, learner parameters, episodes, seed, library
 version) — so it loads with ``numpy.load(allow_pickle=False)`` and loading
@@ -23,12 +24,15 @@ SCHEMA = "tlharl.qtable/1"
 
 
 def save_q(handle: BinaryIO, q: np.ndarray, meta: dict[str, Any],
-           metrics: dict[str, np.ndarray] | None = None) -> None:
+           metrics: dict[str, np.ndarray] | None = None,
+           visits: np.ndarray | None = None) -> None:
     """Write a Q-table file to a binary handle (``tlharl.files.atomic_file`` makes it atomic)."""
     arrays = {"q": np.asarray(q, dtype=np.float64),
               "meta": np.array(json.dumps({"schema": SCHEMA, **meta}))}
     if "config" in meta and "q0" in meta["config"]:
         arrays["q0"] = np.float64(meta["config"]["q0"])  # the "visited" case-base strategy
+    if visits is not None:
+        arrays["visits"] = np.asarray(visits, dtype=np.int64)  # times each (s, a) was taken
     for name, values in (metrics or {}).items():
         arrays[f"metric_{name}"] = np.asarray(values)
     np.savez_compressed(handle, **arrays)

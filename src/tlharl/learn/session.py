@@ -25,11 +25,13 @@ from tlharl.rng import new_rng, session_seed
 
 @dataclass
 class SessionResult:
-    """Per-episode metrics (name -> array over episodes) and the final Q̂ table."""
+    """Per-episode metrics (name -> array over episodes), the final Q̂ table and the
+    visit counts ``visits[s, a]`` (how often action ``a`` was taken in state ``s``)."""
 
     metrics: dict[str, np.ndarray]
     q: np.ndarray
     seed: int
+    visits: np.ndarray | None = None
 
 
 @dataclass
@@ -120,6 +122,7 @@ class Session:
         self.config = config
         self.seed = seed
         self.q = q
+        self.visits = np.zeros((kernel.n_states, kernel.n_actions), dtype=np.int64)
         self.suggested = validate_suggested(suggested, kernel.n_states, kernel.n_actions)
         self._traces = TraceSet.empty(kernel.n_states, kernel.n_actions)
         self._state = np.zeros(kernel.state_size)
@@ -140,7 +143,7 @@ class Session:
         traces = self._traces
         run_episodes(
             self.kernel.reset, self.kernel.step, update_function(self.config.uses_traces),
-            self.kernel.params, self._state, self.q, self.suggested, episodes,
+            self.kernel.params, self._state, self.q, self.visits, self.suggested, episodes,
             self._max_steps, self._hp, self._opts, self._learner_rng, self._env_rng,
             traces.keys, traces.values, traces.pos, traces.count,
             metrics["steps"], metrics["return"], metrics["goals"], metrics["events"],
@@ -171,7 +174,8 @@ def run_session(
     episodes = _check_episodes(episodes)
     session = Session(kernel, config, seed, suggested, q)
     if progress is None:
-        return SessionResult(metrics=session.run(episodes), q=session.q, seed=seed)
+        metrics = session.run(episodes)
+        return SessionResult(metrics=metrics, q=session.q, seed=seed, visits=session.visits)
     block = max(1, block or episodes // 50)
     parts = []
     done = 0
@@ -181,7 +185,7 @@ def run_session(
         done += n
         progress(n)
     metrics = {name: np.concatenate([p[name] for p in parts]) for name in METRICS}
-    return SessionResult(metrics=metrics, q=session.q, seed=seed)
+    return SessionResult(metrics=metrics, q=session.q, seed=seed, visits=session.visits)
 
 
 def run_sessions(

@@ -197,7 +197,7 @@ def acrobot_case_base(options: dict[str, Any], seed: int):
     run = learn_source(source, config, seed=seed, stabilisation=stab)
     case_base = build_case_base(
         run.result.q, _acrobot_problem(source), options["cases"], seed=seed,
-        strategy="visited",
+        strategy="visited", tried=run.result.visits,
         feature_names=[f"{n} [{u}]" for n, u in zip(SOURCE_FEATURES, SOURCE_UNITS, strict=True)],
         action_names=source.action_names,
         metadata={"source_env": "tlharl/Acrobot-v0", "source_task": "balance",

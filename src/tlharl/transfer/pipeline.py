@@ -88,7 +88,8 @@ def learn_source(
     if episodes is not None:
         episodes = _positive("episodes", episodes)
         metrics = session.run(episodes)
-        return SourceRun(SessionResult(metrics=metrics, q=session.q, seed=session_seed_), None)
+        return SourceRun(SessionResult(metrics=metrics, q=session.q, seed=session_seed_,
+                                       visits=session.visits), None)
     stab = stabilisation if stabilisation is not None else Stabilisation()
     chunk = _positive("chunk", chunk if chunk is not None else stab.window)
     parts: list[dict[str, np.ndarray]] = []
@@ -102,7 +103,8 @@ def learn_source(
         if stable is not None:
             break
     metrics = {name: np.concatenate([p[name] for p in parts]) for name in METRICS}
-    return SourceRun(SessionResult(metrics=metrics, q=session.q, seed=session_seed_), stable)
+    return SourceRun(SessionResult(metrics=metrics, q=session.q, seed=session_seed_,
+                                   visits=session.visits), stable)
 
 
 def run_transfer(
@@ -161,6 +163,7 @@ def run_transfer(
             seed=int(seed),
             strategy=strategy,
             q0=source_config.q0,
+            tried=source.result.visits,
             metadata={
                 "source_episodes": source.episodes,
                 "stabilised_at": -1 if source.stabilised_at is None else source.stabilised_at,

@@ -138,6 +138,7 @@ def soccer_case_base(options: dict[str, Any], seed: int):
 
     case_base = build_case_base(
         run.result.q, problem, options["cases"], seed=seed, strategy="visited",
+        tried=run.result.visits,
         feature_names=[f"{name} [m]" for name in SOURCE_FEATURES],
         action_names=source.action_names,
         metadata={"source_env": "tlharl/Soccer2D-v0", "source_algo": "q"},
