@@ -169,3 +169,25 @@ def test_resume_refuses_a_heuristic_made_with_another_provider_seed(tmp_path, ca
     data["seed"] = data["seed"] + 1  # as made by a tlharl that seeded providers differently
     record.write_text(json.dumps(data))
     assert "provider seed" in _main_one_line(args, capsys)
+
+
+def test_plot_of_results_off_the_spec_grid_draws_nothing(tmp_path, capsys):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from tlharl.cli import main
+
+    spec_file = tmp_path / "grid.toml"
+    spec_file.write_text(SPEC, encoding="utf-8")
+    out = tmp_path / "out"
+    assert main(["reproduce", str(spec_file), "--out", str(out), "--backend", "serial",
+                 "--no-progress"]) == 0
+    capsys.readouterr()
+    folder = out / "grid-cli"
+    results = folder / "results.parquet"
+    frame = pq.read_table(results).to_pandas()
+    short = frame[~((frame["algorithm"] == "HAQL") & (frame["episode"] == 8))]
+    pq.write_table(pa.Table.from_pandas(short, preserve_index=False), results)
+    assert not (folder / "figures").exists()
+    assert "rows of 'HAQL'" in _main_one_line(["plot", str(folder)], capsys)
+    assert not (folder / "figures").exists()  # checked before anything was drawn

@@ -862,12 +862,22 @@ def _stored_runtime(meta: Mapping[str, Any]) -> float | None:
 
 def load_experiment_dir(directory: str | Path, *, window: int | None = None) -> ExperimentReport:
     """An :class:`ExperimentReport` from one stored experiment folder."""
+    from tlharl.errors import FileFormatError
     from tlharl.experiments.store import read_meta, read_results, read_spec
 
     directory = Path(directory)
     spec = read_spec(directory)
     results = read_results(directory)
     meta = read_meta(directory)
+    # every algorithm on the spec's grid, checked before anything is drawn
+    cells = results.groupby("algorithm", sort=False).size()
+    expected = {a.name: spec.sessions * spec.episodes for a in spec.algorithms}
+    for name, count in expected.items():
+        if int(cells.get(name, 0)) != count:
+            raise FileFormatError(
+                f"{directory}: results hold {int(cells.get(name, 0))} rows of {name!r}, the spec "
+                f"needs {count} ({spec.sessions} sessions x {spec.episodes} episodes)"
+            )
     exp = experiment_from_spec(spec, results, runtime_s=_stored_runtime(meta), window=window)
     seeds = _stored_seeds(directory, spec)
     return replace(exp, seeds=seeds) if seeds else exp
@@ -882,10 +892,10 @@ def plot_dir(
 ) -> list[Path]:
     """Redraw the figures of every experiment in ``directory`` into ``directory/figures``."""
     directory = Path(directory)
+    exps = [load_experiment_dir(d, window=window) for d in experiment_dirs(directory)]
     out: list[Path] = []
-    for d in experiment_dirs(directory):
-        figs = plot_experiment(load_experiment_dir(d, window=window), directory / figures_dir,
-                               formats)
+    for exp in exps:  # all loaded and checked first: a bad folder draws nothing
+        figs = plot_experiment(exp, directory / figures_dir, formats)
         out.extend(p for ps in figs.values() for p in ps)
     return out
 
