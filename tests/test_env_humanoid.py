@@ -597,3 +597,13 @@ def test_starts_uniform_and_never_goal(kernel, table):
         counts = np.bincount(values + 20, minlength=41)
         assert stats.chisquare(counts).pvalue > 1e-4
     assert len(np.unique(starts)) > 15_000
+
+
+def test_length_override_scales_the_transverse_inertia_only():
+    from tlharl.envs.humanoid_mujoco import load_model
+
+    base = load_model()
+    longer = load_model(shank_length=2 * 0.093)
+    shank = 2  # world, foot, shank, thigh, torso
+    np.testing.assert_allclose(longer.body_inertia[shank, :2], 4 * base.body_inertia[shank, :2])
+    assert longer.body_inertia[shank, 2] == base.body_inertia[shank, 2]  # the axial moment

@@ -139,7 +139,8 @@ def _scale_length(spec: mujoco.MjSpec, segment: str, child: str, geom: str, new:
     ratio = new / old
     child_body.pos = np.asarray(child_body.pos, dtype=float) * ratio
     body.ipos = np.asarray(body.ipos, dtype=float) * ratio
-    body.inertia = np.asarray(body.inertia, dtype=float) * ratio**2  # uniform rod: I ~ m L^2
+    # a rod along z: the transverse moments scale as m L^2, the axial one (radius) does not
+    body.inertia = np.asarray(body.inertia, dtype=float) * np.array([ratio**2, ratio**2, 1.0])
     g = spec.geom(geom)
     if g is not None:  # the visual capsule spans the segment
         fromto = np.asarray(g.fromto, dtype=float)
