@@ -71,6 +71,7 @@ from tlharl.envs.acrobot_dynamics import (
 from tlharl.envs.base import FLAG_GOAL, FLAG_TERMINATED, KernelEnv, KernelSpec
 from tlharl.errors import ConfigError
 from tlharl.rng import uniform_range
+from tlharl.validate import integer, real
 
 TASKS = ("swingup", "balance")
 TASK_SWINGUP = 0
@@ -337,27 +338,15 @@ TASK_DEFAULTS: dict[str, dict[str, Any]] = {
 
 
 def _number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ConfigError(f"{name} must be a real number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ConfigError(f"{name} must be finite, got {value}")
-    return value
+    return real(name, value)
 
 
 def _positive(name: str, value: Any) -> float:
-    value = _number(name, value)
-    if value <= 0.0:
-        raise ConfigError(f"{name} must be > 0, got {value}")
-    return value
+    return real(name, value, low=0.0, low_open=True)
 
 
 def _integer(name: str, value: Any, low: int, high: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise ConfigError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
-    if not low <= int(value) <= high:
-        raise ConfigError(f"{name} must be an integer in [{low}, {high}], got {value}")
-    return int(value)
+    return integer(name, value, low=low, high=high)
 
 
 def _sequence(name: str, value: Any, length: int | None) -> tuple:

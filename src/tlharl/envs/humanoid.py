@@ -86,6 +86,7 @@ from tlharl.envs.humanoid_mujoco import (
 )
 from tlharl.errors import ConfigError
 from tlharl.rng import randint
+from tlharl.validate import real
 
 #: The 7 actions, in index order.
 ACTION_NAMES: tuple[str, ...] = (
@@ -420,12 +421,7 @@ def transition_table(kernel: KernelSpec) -> tuple[np.ndarray, np.ndarray, np.nda
 
 
 def _finite(name: str, value, *, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ConfigError(f"{name} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v) or (positive and v <= 0.0):
-        raise ConfigError(f"{name} must be finite{' and > 0' if positive else ''}, got {value!r}")
-    return v
+    return real(name, value, low=0.0, low_open=True) if positive else real(name, value)
 
 
 @dataclass(frozen=True)

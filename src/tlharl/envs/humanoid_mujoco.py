@@ -32,6 +32,7 @@ import mujoco
 import numpy as np
 
 from tlharl.errors import ConfigError, FileFormatError
+from tlharl.validate import real
 
 #: The shipped MJCF of the robot.
 DEFAULT_MJCF = Path(__file__).with_name("assets") / "humanoid.xml"
@@ -112,14 +113,7 @@ def _one_line(exc: BaseException) -> str:
 
 
 def _positive(name: str, value: float | None) -> float | None:
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise ConfigError(f"{name} must be a number > 0, got {value!r}")
-    v = float(value)
-    if not (math.isfinite(v) and v > 0.0):
-        raise ConfigError(f"{name} must be finite and > 0, got {value!r}")
-    return v
+    return None if value is None else real(name, value, low=0.0, low_open=True)
 
 
 def _spec_body(spec: mujoco.MjSpec, name: str):

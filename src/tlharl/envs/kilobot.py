@@ -91,6 +91,7 @@ from numba import njit
 from tlharl.envs.base import FLAG_EVENT, FLAG_GOAL, FLAG_RESTART, KernelEnv, KernelSpec
 from tlharl.errors import ConfigError
 from tlharl.rng import normal, uniform
+from tlharl.validate import real
 
 #: Action names, in action-index order (the paper's order, section 5.1).
 ACTION_NAMES = ("stay", "forward", "turn_right", "turn_left")
@@ -371,24 +372,11 @@ class KilobotFeatures:
 
 
 def _number(name: str, value: Any, low: float, high: float, unit: str, low_open: bool) -> float:
-    ok = not isinstance(value, bool) and isinstance(value, int | float | np.number)
-    if ok:
-        v = float(value)
-        ok = math.isfinite(v) and (v > low if low_open else v >= low) and v <= high
-    if not ok:
-        left = "(" if low_open else "["
-        raise ConfigError(
-            f"{name} must be a number in {left}{low:g}, {high:g}] {unit}, got {value!r}"
-        )
-    return v
+    return real(name, value, low=low, high=high, unit=unit, low_open=low_open)
 
 
 def _finite(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.number):
-        raise ConfigError(f"{name} must be a finite number, got {value!r}")
-    if not math.isfinite(float(value)):
-        raise ConfigError(f"{name} must be a finite number, got {value!r}")
-    return float(value)
+    return real(name, value)
 
 
 def default_bin_edges(robot_diameter: float, sensor_range: float) -> tuple[float, ...]:

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from tlharl.errors import ConfigError
+from tlharl.validate import real
 
 ALGORITHMS = ("q", "qlambda", "haql", "haqlambda")
 HEURISTICS = ("eq6", "fixed")
@@ -37,21 +38,11 @@ OPT_TRACES, OPT_FIXED_H, OPT_VISITED_DECAYS, OPT_REPLACING, OPT_WATKINS, OPT_HEU
 
 
 def _number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ConfigError(f"{name} must be a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ConfigError(f"{name} must be finite, got {value}")
-    return value
+    return real(name, value)
 
 
 def _in_range(name: str, value: Any, low: float, high: float, low_open: bool = False) -> float:
-    value = _number(name, value)
-    too_low = value <= low if low_open else value < low
-    if too_low or value > high:
-        bracket = "(" if low_open else "["
-        raise ConfigError(f"{name} must be in {bracket}{low:g}, {high:g}], got {value:g}")
-    return value
+    return real(name, value, low=low, high=high, low_open=low_open)
 
 
 def _choice(name: str, value: Any, accepted: tuple[str, ...]) -> str:
@@ -130,10 +121,9 @@ class LearnerConfig:
             "q0": _number("q0", self.q0),
             "h_suggested": _number("h_suggested", self.h_suggested),
             "h_other": _number("h_other", self.h_other),
-            "trace_cutoff": _in_range("trace_cutoff", self.trace_cutoff, 0.0, 1.0),
+            "trace_cutoff": real("trace_cutoff", self.trace_cutoff, low=0.0, high=1.0,
+                                 high_open=True),
         }
-        if fields["trace_cutoff"] >= 1.0:
-            raise ConfigError(f"trace_cutoff must be in [0, 1), got {self.trace_cutoff:g}")
         for key, value in fields.items():
             object.__setattr__(self, key, value)
         if self.max_steps is not None:

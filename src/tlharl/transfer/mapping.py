@@ -29,6 +29,7 @@ import numpy as np
 
 from tlharl.cbr.casebase import split_unit
 from tlharl.errors import MappingError
+from tlharl.validate import integer, real
 
 #: Multiplicative conversions between units (value_in_b = factor * value_in_a).
 _UNIT_FACTORS: dict[tuple[str, str], float] = {
@@ -62,12 +63,7 @@ def unit_scale(from_unit: str, to_unit: str) -> float:
 
 
 def _finite(value: Any, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise MappingError(f"{what} must be a finite number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise MappingError(f"{what} must be a finite number, got {value}")
-    return value
+    return real(what, value, error=MappingError)
 
 
 @dataclass(frozen=True)
@@ -313,9 +309,7 @@ class StateMapping:
 
 
 def _count(value: Any, what: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise MappingError(f"{what} must be an integer >= 1, got {value!r}")
-    return int(value)
+    return integer(what, value, low=1, error=MappingError)
 
 
 class ActionMapping:

@@ -30,6 +30,7 @@ from tlharl.learn.session import Session
 from tlharl.rng import mix_seed
 from tlharl.transfer.heuristic import CaseBasedHeuristic, Suggestions
 from tlharl.transfer.mapping import ActionMapping, StateMapping
+from tlharl.validate import integer
 
 
 @dataclass
@@ -61,9 +62,7 @@ class TransferResult:
 
 
 def _positive(name: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
-    return int(value)
+    return integer(name, value, low=1)
 
 
 def learn_source(
