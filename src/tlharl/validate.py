@@ -65,3 +65,25 @@ def integer(
     if v < low or (high is not None and v > high):
         raise error(f"{name} must be an integer {accepted}, got {v}")
     return v
+
+
+def rows(
+    name: str, value: Any, width: int, *, expected: str = "", error: type[TlharlError] = ConfigError
+) -> np.ndarray:
+    """A float64 ``(m, width)`` array of finite numbers (a single row may be 1-d).
+
+    ``name`` is the plural of what a column holds ("target features");
+    ``expected`` describes the columns in the message (e.g. their names).
+    """
+    x = np.asarray(value)
+    if x.ndim == 1:
+        x = x[None, :]
+    if x.ndim != 2 or x.shape[1] != width:
+        raise error(f"expects {width} {name}{expected} (shape (m, {width})), "
+                    f"got shape {np.shape(value)}")
+    if x.dtype.kind not in "fiu":
+        raise error(f"{name} must be numbers, got dtype {x.dtype}")
+    x = np.asarray(x, dtype=np.float64)
+    if not np.all(np.isfinite(x)):
+        raise error(f"{name} must be finite (no NaN or infinity)")
+    return x

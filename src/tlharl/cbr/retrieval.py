@@ -23,6 +23,7 @@ from scipy.spatial import cKDTree
 from tlharl.cbr.casebase import CaseBase
 from tlharl.cbr.similarity import Similarity
 from tlharl.errors import CaseBaseError, ConfigError
+from tlharl.validate import rows
 
 #: From this many cases on, ``method="auto"`` uses the KD-tree.
 KDTREE_MIN_CASES = 256
@@ -69,20 +70,7 @@ class Retriever:
         self._tree = cKDTree(self._points) if method == "kdtree" else None
 
     def _check_queries(self, queries: np.ndarray) -> np.ndarray:
-        x = np.asarray(queries)
-        if x.ndim == 1:
-            x = x[None, :]
-        if x.ndim != 2 or x.shape[1] != self.case_base.dim:
-            raise CaseBaseError(
-                f"queries must have {self.case_base.dim} features (shape (m, "
-                f"{self.case_base.dim})), got shape {np.shape(queries)}"
-            )
-        if x.dtype.kind not in "fiu":
-            raise CaseBaseError(f"queries must be numbers, got dtype {x.dtype}")
-        x = np.asarray(x, dtype=np.float64)
-        if not np.all(np.isfinite(x)):
-            raise CaseBaseError("queries must be finite (no NaN or infinity)")
-        return x
+        return rows("query features", queries, self.case_base.dim, error=CaseBaseError)
 
     def _brute(self, x: np.ndarray) -> np.ndarray:
         pts = self._points

@@ -29,7 +29,7 @@ import numpy as np
 
 from tlharl.cbr.casebase import split_unit
 from tlharl.errors import MappingError
-from tlharl.validate import integer, real
+from tlharl.validate import integer, real, rows
 
 #: Multiplicative conversions between units (value_in_b = factor * value_in_a).
 _UNIT_FACTORS: dict[tuple[str, str], float] = {
@@ -219,19 +219,8 @@ class StateMapping:
         Raises:
             MappingError: the rows do not have ``target_dim`` features or are not finite.
         """
-        x = np.asarray(target)
-        if x.ndim == 1:
-            x = x[None, :]
-        if x.ndim != 2 or x.shape[1] != self.target_dim:
-            raise MappingError(
-                f"the mapping expects {self.target_dim} target features "
-                f"{list(self.target_features)}, got shape {np.shape(target)}"
-            )
-        if x.dtype.kind not in "fiu":
-            raise MappingError(f"target features must be numbers, got dtype {x.dtype}")
-        x = np.asarray(x, dtype=np.float64)
-        if not np.all(np.isfinite(x)):
-            raise MappingError("target features must be finite (no NaN or infinity)")
+        x = rows("target features", target, self.target_dim,
+                 expected=f" {list(self.target_features)}", error=MappingError)
         cols = np.maximum(self._col, 0)
         out = x[:, cols] * self._scale + self._offset
         return out
