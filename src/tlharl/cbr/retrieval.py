@@ -70,7 +70,7 @@ class Retriever:
         self._tree = cKDTree(self._points) if method == "kdtree" else None
 
     def _check_queries(self, queries: np.ndarray) -> np.ndarray:
-        return rows("query features", queries, self.case_base.dim, error=CaseBaseError)
+        return rows("features", queries, self.case_base.dim, error=CaseBaseError)
 
     def _brute(self, x: np.ndarray) -> np.ndarray:
         pts = self._points
