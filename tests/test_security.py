@@ -228,6 +228,37 @@ def provider(env, options, seed, workdir):
     assert [p.name for p in _markers(folder)] == ["MARKER-my_prov"]  # named: it runs
 
 
+def _q_file(path: Path, env: str, options: dict) -> None:
+    """A Q file (as ``tlharl learn --save`` writes) whose metadata names ``env``/``options``."""
+    meta = {"env": env, "env_options": options, "config": {"q0": 0.0}}
+    np.savez_compressed(path, q=np.zeros((16, 4)), meta=np.array(json.dumps(meta)))
+
+
+@pytest.mark.parametrize(
+    ("env", "options", "named"),
+    [
+        ("rt_planted:FrozenLake-v1", {}, ["--env", "rt_planted:FrozenLake-v1"]),
+        (
+            "FrozenLake-v1",
+            {"features": "rt_planted:features"},
+            ["-o", "features=rt_planted:features"],
+        ),
+    ],
+)
+def test_a_q_file_naming_a_module_never_imports_it(tmp_path, env, options, named):
+    _q_file(tmp_path / "q.npz", env, options)
+    (tmp_path / "rt_planted.py").write_text(PLANTED)
+    build = ["casebase", "build", "q.npz", "--strategy", "all", "--out", "cb.json"]
+    proc = _tlharl(*build, cwd=tmp_path)
+    assert proc.returncode == 2
+    line = _one_line(proc)
+    assert "rt_planted" in line and "never imported" in line
+    assert _markers(tmp_path) == [] and not (tmp_path / "cb.json").exists()
+    # named on the command line by the user, the module is imported (and then fails here)
+    assert _tlharl(*build, *named, cwd=tmp_path).returncode == 2
+    assert [p.name for p in _markers(tmp_path)] == ["MARKER-rt_planted"]
+
+
 # --------------------------------------------------------------------------- cache
 
 

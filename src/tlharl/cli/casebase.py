@@ -145,11 +145,31 @@ def source_env(
         raise ConfigError(
             f"-o options {options} disagree with {q_file}'s environment options {stored_options}"
         )
+    named_id, named_options = env_id is not None, options is not None
     env_id = env_id or stored_id
     if not isinstance(env_id, str):
         raise ConfigError(f"{q_file} does not name its environment; give --env ENV")
     if options is None:
         options = stored_options if isinstance(stored_options, dict) else {}
+    # a name read from the file is never imported (docs/security.md): the module of a
+    # stored 'module:Id' or features = 'module:function' runs only when the user names it
+    features = options.get("features")
+    stored_code = [
+        (what, ref)
+        for what, ref, named in (
+            ("environment", env_id, named_id),
+            ("features option", features if isinstance(features, str) else "", named_options),
+        )
+        if ":" in ref and not named
+    ]
+    if stored_code:
+        what, ref = stored_code[0]
+        raise ConfigError(
+            f"{q_file} names its {what} {ref!r}, which would import the module "
+            f"{ref.partition(':')[0]!r}; a name read from a file is never imported: give "
+            + ("--env ENV" if what == "environment" else "-o features=module:function")
+            + " yourself to run that code"
+        )
     return env_id, dict(options)
 
 
