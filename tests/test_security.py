@@ -385,6 +385,64 @@ def test_a_planted_unit_link_is_refused(finished, tmp_path):
     assert victim.read_bytes() == before
 
 
+@pytest.mark.parametrize("backend", ["serial", "processes"])
+def test_a_planted_provider_workdir_link_is_refused_and_its_target_unchanged(
+    finished, tmp_path, backend
+):
+    """A resumed folder whose heuristic must be recomputed: its provider's workdir
+    (heuristics/<key>/) planted as a link must not send the provider's files outside."""
+    folder = tmp_path / "out"
+    shutil.copytree(finished, folder)
+    heuristics = folder / "grid-sec" / "heuristics"
+    workdir = next(p for p in heuristics.iterdir() if p.is_dir())
+    for stored in heuristics.glob(workdir.name + ".*"):  # the table and its provenance
+        stored.unlink()
+    shutil.rmtree(workdir)
+    victim = tmp_path / "victim"
+    victim.mkdir()
+    (victim / "optimal_actions.npy").write_bytes(b"precious")
+    workdir.symlink_to(victim)
+    (tmp_path / "grid.toml").write_text(SPEC, encoding="utf-8")
+    proc = _tlharl(
+        "reproduce",
+        "grid.toml",
+        "--out",
+        "out",
+        "--backend",
+        backend,
+        "--no-progress",
+        cwd=tmp_path,
+        env=_env(tmp_path),
+    )
+    assert proc.returncode == 2
+    line = _one_line(proc)
+    assert workdir.name in line and "symbolic link" in line
+    assert _snapshot(victim) == {str(victim / "optimal_actions.npy"): b"precious"}
+
+
+def test_a_fifo_for_a_results_sub_folder_is_refused_in_one_line(finished, tmp_path):
+    folder = tmp_path / "out"
+    shutil.copytree(finished, folder)
+    shutil.rmtree(folder / "grid-sec" / "units")
+    os.mkfifo(folder / "grid-sec" / "units")
+    (tmp_path / "grid.toml").write_text(SPEC, encoding="utf-8")
+    proc = _tlharl(
+        "reproduce",
+        "grid.toml",
+        "--out",
+        "out",
+        "--backend",
+        "serial",
+        "--no-progress",
+        cwd=tmp_path,
+        env=_env(tmp_path),
+        timeout=120,
+    )
+    assert proc.returncode == 2
+    line = _one_line(proc)
+    assert "units: a FIFO, not a folder" in line
+
+
 def test_a_symlinked_figures_folder_is_refused_and_its_target_unchanged(received, tmp_path):
     target = tmp_path / "victim"
     target.mkdir()

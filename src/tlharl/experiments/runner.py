@@ -276,8 +276,7 @@ def _provider_job(
 ) -> ProviderJob:
     calls = []
     for algorithm, key in group:
-        _, workdir = store.transfer_paths(key)
-        store.ledger.mkdir(workdir)
+        workdir = store.make_workdir(key)
         calls.append(
             (
                 algorithm.provider,

@@ -273,6 +273,7 @@ class ResultStore:
 
     def _prepare(self) -> None:
         for folder in (self.directory, self.units_dir, self.heuristics_dir):
+            check_inside(folder / "x", self.directory)  # a planted link or FIFO: one line
             self.ledger.mkdir(folder)  # recorded, so that an early stop removes it
             make_folders(folder, self.directory)  # and never a link on the way
             for stray in folder.glob(_TMP_PREFIX + "*"):
@@ -319,12 +320,21 @@ class ResultStore:
         """(table file, provider workdir) of source ``key`` (:func:`.read.transfer_paths`)."""
         return transfer_paths(self.directory, key)
 
+    def make_workdir(self, key: str) -> Path:
+        """The workdir of source ``key``'s provider, created inside this folder: a link (or a
+        FIFO, a file) planted for it or for ``heuristics/`` is refused in one line, so what
+        the provider writes there never lands outside the folder."""
+        _, workdir = self.transfer_paths(key)
+        check_inside(workdir / "x", self.directory)
+        self.ledger.mkdir(workdir)
+        return make_folders(workdir, self.directory)
+
     @contextmanager
     def provider_workdir(self, key: str) -> Iterator[Path]:
-        """The workdir of source ``key``'s provider (created); what the provider writes in a
-        workdir this run created is recorded as the run's when the block ends."""
-        _, workdir = self.transfer_paths(key)
-        self.ledger.mkdir(workdir)
+        """The workdir of source ``key``'s provider (created: :meth:`make_workdir`); what the
+        provider writes in a workdir this run created is recorded as the run's when the
+        block ends."""
+        workdir = self.make_workdir(key)
         try:
             yield workdir
         finally:
