@@ -443,6 +443,26 @@ def test_a_fifo_for_a_results_sub_folder_is_refused_in_one_line(finished, tmp_pa
     assert "units: a FIFO, not a folder" in line
 
 
+def test_files_of_a_results_folder_are_never_read_through_a_linked_folder(received, tmp_path):
+    """heuristics/ planted as a link to a folder elsewhere: the report reads nothing there."""
+    heuristics = received / "grid-sec" / "heuristics"
+    elsewhere = tmp_path / "elsewhere"
+    shutil.copytree(heuristics, elsewhere)
+    (table,) = elsewhere.glob("*.npy")
+    np.save(table, np.full(9, 2, dtype=np.int64))  # "down" everywhere: seen if read
+    shutil.rmtree(heuristics)
+    heuristics.symlink_to(elsewhere)
+    before = _snapshot(elsewhere)
+    proc = _tlharl("report", str(received), cwd=tmp_path, env=_env(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    assert "down 100.0 %" not in (received / "report.md").read_text()
+    assert _snapshot(elsewhere) == before
+    heuristics.unlink()  # the same files in the folder itself are read
+    shutil.copytree(elsewhere, heuristics)
+    assert _tlharl("report", str(received), cwd=tmp_path, env=_env(tmp_path)).returncode == 0
+    assert "down 100.0 %" in (received / "report.md").read_text()
+
+
 def test_a_symlinked_figures_folder_is_refused_and_its_target_unchanged(received, tmp_path):
     target = tmp_path / "victim"
     target.mkdir()

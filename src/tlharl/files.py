@@ -101,6 +101,32 @@ def _kind(mode: int) -> str:
     return next((name for test, name in _KINDS if test(mode)), "special file")
 
 
+def check_folders(
+    path: str | os.PathLike[str], root: str | os.PathLike[str], *, reading: bool = False
+) -> None:
+    """Refuse (FileFormatError, one line) a ``path`` below ``root`` reached through a link:
+    every folder between ``root`` (the folder the user named, which may itself be a link)
+    and ``path``'s own folder must be a real folder (``lstat``). A folder that does not
+    exist yet ends the check (nothing below it exists either)."""
+    path = Path(path)
+    try:
+        rel = path.parent.relative_to(root)
+    except ValueError:
+        rel = Path()
+    for i in range(len(rel.parts)):
+        folder = Path(root).joinpath(*rel.parts[: i + 1])
+        try:
+            mode = os.lstat(folder).st_mode
+        except OSError:
+            break
+        if not stat.S_ISDIR(mode):
+            verb = ("read", "reads") if reading else ("write", "writes")
+            raise FileFormatError(
+                f"{folder}: a {_kind(mode)}, not a folder; refused to "
+                f"{verb[0]} through it ({verb[1]} never follow links)"
+            )
+
+
 def check_inside(path: str | os.PathLike[str], root: str | os.PathLike[str] | None = None) -> None:
     """Refuse (FileFormatError, one line) a write to ``path`` that a link would redirect.
 
@@ -111,21 +137,7 @@ def check_inside(path: str | os.PathLike[str], root: str | os.PathLike[str] | No
     """
     path = Path(path)
     if root is not None:
-        try:
-            rel = path.parent.relative_to(root)
-        except ValueError:
-            rel = Path()
-        for i in range(len(rel.parts)):
-            folder = Path(root).joinpath(*rel.parts[: i + 1])
-            try:
-                mode = os.lstat(folder).st_mode
-            except OSError:
-                break  # not created yet: nothing below it exists either
-            if not stat.S_ISDIR(mode):
-                raise FileFormatError(
-                    f"{folder}: a {_kind(mode)}, not a folder; refused to "
-                    "write through it (writes never follow links)"
-                )
+        check_folders(path, root)
     try:
         mode = os.lstat(path).st_mode
     except OSError:
@@ -205,19 +217,29 @@ def write_text(
         handle.write(text)
 
 
-def open_regular(path: str | os.PathLike[str], *, follow: bool = True) -> IO[bytes]:
+def open_regular(
+    path: str | os.PathLike[str],
+    *,
+    follow: bool = True,
+    root: str | os.PathLike[str] | None = None,
+) -> IO[bytes]:
     """``path`` opened for binary reading if it is a regular file (FileFormatError otherwise).
 
     A FIFO, device or socket is refused from ``lstat``/``stat`` before it is
     opened, and again from ``fstat`` of a descriptor opened with ``O_NONBLOCK``
     (so a file swapped for a FIFO in between cannot block). ``follow=False``
     refuses a symbolic link too (``O_NOFOLLOW``): files inside a results folder.
+    ``root`` (the results folder ``path`` lies in; implies ``follow=False``) refuses a
+    link at any folder between it and ``path`` too (:func:`check_folders`).
 
     Raises:
         FileNotFoundError: no such file (callers word their own message).
         FileFormatError: not a regular file, a link when ``follow`` is false, or unreadable.
     """
     path = Path(path)
+    if root is not None:
+        follow = False
+        check_folders(path, root, reading=True)
     try:
         mode = (os.stat if follow else os.lstat)(path).st_mode
         if not stat.S_ISREG(mode):
@@ -237,14 +259,20 @@ def open_regular(path: str | os.PathLike[str], *, follow: bool = True) -> IO[byt
     return os.fdopen(fd, "rb")
 
 
-def read_regular(path: str | os.PathLike[str], max_bytes: int, *, follow: bool = True) -> bytes:
+def read_regular(
+    path: str | os.PathLike[str],
+    max_bytes: int,
+    *,
+    follow: bool = True,
+    root: str | os.PathLike[str] | None = None,
+) -> bytes:
     """The bytes of the regular file ``path`` (:func:`open_regular`), at most ``max_bytes``.
 
     Raises:
         FileNotFoundError: no such file.
         FileFormatError: not a regular file, larger than ``max_bytes``, or unreadable.
     """
-    with open_regular(path, follow=follow) as handle:
+    with open_regular(path, follow=follow, root=root) as handle:
         size = os.fstat(handle.fileno()).st_size
         if size > max_bytes:
             raise FileFormatError(f"{path}: {size} bytes, more than the {max_bytes} accepted")
@@ -318,6 +346,7 @@ def check_npy_file(
     kinds: str = "biuf",
     *,
     follow: bool = True,
+    root: str | os.PathLike[str] | None = None,
 ) -> tuple[tuple[int, ...], np.dtype]:
     """Shape and dtype of a plain ``.npy`` file, checked from its header before any read.
 
@@ -328,7 +357,7 @@ def check_npy_file(
     """
     path = Path(path)
     try:
-        with open_regular(path, follow=follow) as handle:
+        with open_regular(path, follow=follow, root=root) as handle:
             shape, dtype, nbytes = npy_header(handle, str(path))
             held = os.fstat(handle.fileno()).st_size - handle.tell()
     except FileNotFoundError:
@@ -350,13 +379,14 @@ def read_npy(
     kinds: str = "biuf",
     *,
     follow: bool = True,
+    root: str | os.PathLike[str] | None = None,
 ) -> np.ndarray:
     """A plain ``.npy`` array, its header checked (:func:`check_npy_file`) before its data
     is read from the same descriptor (``allow_pickle=False``)."""
     path = Path(path)
-    check_npy_file(path, accepted, kinds, follow=follow)
+    check_npy_file(path, accepted, kinds, follow=follow, root=root)
     try:
-        with open_regular(path, follow=follow) as handle:
+        with open_regular(path, follow=follow, root=root) as handle:
             shape, _, _ = npy_header(handle, str(path))
             if not _fits(shape, accepted):  # replaced since the check
                 raise FileFormatError(

@@ -45,7 +45,7 @@ import pandas as pd
 
 from tlharl.documents import loads_json
 from tlharl.errors import FileFormatError, TlharlError
-from tlharl.files import check_npy_file
+from tlharl.files import check_folders, read_npy
 from tlharl.transfer.agreement import OPTIMAL_FILE, agreement
 
 #: Provenance keys every suggestion table has (the rest are the provider's own facts).
@@ -189,11 +189,11 @@ def _scalars(record: Mapping[str, Any], skip: Sequence[str] = ()) -> dict[str, A
     return out
 
 
-def _read_json(path: Path) -> dict[str, Any]:
+def _read_json(path: Path, root: Path | None = None) -> dict[str, Any]:
     from tlharl.experiments.results.read import read_small
 
     try:
-        data = loads_json(read_small(path, "no such record"), str(path), allow_nan=True)
+        data = loads_json(read_small(path, "no such record", root), str(path), allow_nan=True)
     except (OSError, FileFormatError):  # unreadable, too deep, integers beyond 64 bits
         return {}
     return data if isinstance(data, dict) else {}
@@ -233,24 +233,31 @@ def stored_tables(directory: Path, spec: Any, algorithm: Any) -> list[Stored]:
     return out
 
 
-def _source_facts(workdir: Path) -> dict[str, Any]:
+def _source_facts(directory: Path, workdir: Path) -> dict[str, Any]:
     facts: dict[str, Any] = {}
-    if workdir.is_dir() and not workdir.is_symlink():  # never read through a planted link
+    try:  # never read through a planted link (the workdir, or heuristics/ above it)
+        check_folders(workdir / "x", directory, reading=True)
+    except FileFormatError:
+        return facts
+    if workdir.is_dir():
         for path in sorted(workdir.glob("*.source.json")):
-            facts.update(_scalars(_read_json(path), ("recipe",)))
+            facts.update(_scalars(_read_json(path, directory), ("recipe",)))
     return facts
 
 
-def _optimal_set(workdir: Path, n_states: int, n_actions: int | None) -> np.ndarray | None:
-    """The oracle's optimal set its provider wrote (header checked first), or None."""
+def _optimal_set(
+    directory: Path, workdir: Path, n_states: int, n_actions: int | None
+) -> np.ndarray | None:
+    """The oracle's optimal set its provider wrote (header checked first, no link followed),
+    or None."""
     path = workdir / OPTIMAL_FILE
-    if not path.is_file():
+    if not path.exists() and not path.is_symlink():
         return None
     try:
-        shape, _ = check_npy_file(path, [(n_states, n_actions)], kinds="b")
-        return np.load(path, allow_pickle=False) if shape[1] >= 1 else None
+        optimal = read_npy(path, [(n_states, n_actions)], kinds="b", root=directory)
     except (OSError, ValueError):  # FileFormatError is a ValueError
         return None
+    return optimal if optimal.shape[1] >= 1 else None
 
 
 def rollout_lines(env: Any, table: np.ndarray) -> tuple[str, ...]:
@@ -284,7 +291,10 @@ def load_diagnostics(
         if tables.get(name):
             _, table, _, path = tables[name][0]
             optimal = _optimal_set(
-                path.with_suffix(""), table.size, len(action_names) if action_names else None
+                directory,
+                path.with_suffix(""),
+                table.size,
+                len(action_names) if action_names else None,
             )
             oracle = (name, table if optimal is None else optimal)
             break
@@ -304,7 +314,7 @@ def load_diagnostics(
                 source=source,
             )
             facts = _scalars(record, (*_STANDARD_KEYS, "source"))
-            facts.update(_source_facts(path.with_suffix("")))  # the provider's folder
+            facts.update(_source_facts(directory, path.with_suffix("")))  # provider's folder
             key = np.asarray(table, dtype=np.int64).tobytes()
             if env is not None and key not in rollouts:
                 rollouts[key] = rollout_lines(env, table)

@@ -61,21 +61,22 @@ def read_meta(directory: str | Path) -> dict[str, Any]:
 MAX_RECORD_BYTES = 64 * 1024 * 1024
 
 
-def read_small(path: Path, missing: str) -> bytes:
-    """The bytes of a JSON record of a results folder (FileFormatError, one line, if unusable)."""
+def read_small(path: Path, missing: str, root: str | Path | None = None) -> bytes:
+    """The bytes of a JSON record of a results folder (FileFormatError, one line, if unusable);
+    ``root``: the experiment folder, no folder between it and ``path`` may be a link."""
     try:
-        return read_regular(path, MAX_RECORD_BYTES, follow=False)
+        return read_regular(path, MAX_RECORD_BYTES, follow=False, root=root)
     except FileNotFoundError:
         raise FileFormatError(f"{path.parent}: {missing}") from None
 
 
-def read_parquet(path: Path, *, metadata_only: bool = False) -> Any:
+def read_parquet(path: Path, *, metadata_only: bool = False, root: str | Path | None = None) -> Any:
     """A Parquet file of a results folder (its metadata alone with ``metadata_only``), read
     from a regular file that is no link (a FIFO or a planted link is refused in one line),
     in this thread: no thread pool (the tables are small, and a pool that cannot start its
     threads — memory exhausted — makes pyarrow wait forever instead of failing)."""
     try:
-        with open_regular(path, follow=False) as handle:
+        with open_regular(path, follow=False, root=root) as handle:
             if metadata_only:
                 return pq.read_metadata(handle)
             with pq.ParquetFile(handle, pre_buffer=False) as parquet:
@@ -197,7 +198,7 @@ def stored_seeds(directory: Path, spec: Any) -> dict[str, list[int]] | None:
     found: dict[str, dict[int, int]] = {}
     for path in sorted((directory / UNITS_DIR).glob("*.parquet")):
         try:
-            kv = read_parquet(path, metadata_only=True).metadata or {}
+            kv = read_parquet(path, metadata_only=True, root=directory).metadata or {}
             a, s = (int(v) for v in kv[b"tlharl.unit"].decode().split("/"))
             seed = int(kv[b"tlharl.seed"].decode())
         except Exception:  # a damaged unit file only loses its seed in the report
@@ -251,7 +252,7 @@ def load_transfer(
     if not path.exists() and not path.is_symlink():
         return None
     try:
-        return read_npy(path, [(n_states,)], kinds="iu", follow=False)
+        return read_npy(path, [(n_states,)], kinds="iu", root=directory)
     except (OSError, ValueError):  # FileFormatError is a ValueError
         return None  # unreadable, a link or a FIFO: recompute
 
@@ -261,7 +262,8 @@ def transfer_provenance(directory: str | Path, key: str) -> dict[str, Any]:
     path, _ = transfer_paths(directory, key)
     try:
         record = loads_json(
-            read_small(path.with_suffix(".json"), "no provenance"), str(path.with_suffix(".json"))
+            read_small(path.with_suffix(".json"), "no provenance", directory),
+            str(path.with_suffix(".json")),
         )
     except FileFormatError:
         return {}
@@ -273,7 +275,9 @@ def read_sources_index(directory: str | Path) -> dict[str, list[dict[str, Any]]]
     index, seed, coverage, the provider's diagnostics); empty when absent or unreadable."""
     path = Path(directory) / HEURISTICS_DIR / SOURCES_INDEX
     try:
-        record = loads_json(read_small(path, "no sources index"), str(path), allow_nan=True)
+        record = loads_json(
+            read_small(path, "no sources index", directory), str(path), allow_nan=True
+        )
     except FileFormatError:
         return {}
     algorithms = record.get("algorithms") if isinstance(record, dict) else None

@@ -402,7 +402,7 @@ class ResultStore:
                 diagnostics = None
                 with suppress(OSError, FileFormatError):
                     diagnostics = loads_json(
-                        read_small(workdir / "diagnostics.json", "none"),
+                        read_small(workdir / "diagnostics.json", "none", self.directory),
                         str(workdir / "diagnostics.json"),
                         allow_nan=True,
                     )
@@ -441,7 +441,7 @@ class ResultStore:
             return False
         check_inside(path, self.directory)  # a planted link or FIFO: refused in one line
         try:
-            meta = read_parquet(path, metadata_only=True)
+            meta = read_parquet(path, metadata_only=True, root=self.directory)
         except FileFormatError:
             return False
         kv = meta.metadata or {}
@@ -501,7 +501,7 @@ class ResultStore:
         tables = []
         for a in range(len(self.spec.algorithms)):
             for s in range(self.spec.sessions):
-                t = read_parquet(self.unit_path(a, s))
+                t = read_parquet(self.unit_path(a, s), root=self.directory)
                 tables.append(t.replace_schema_metadata(None))
         try:
             # units of algorithms without a heuristic (or written by an older tlharl) lack the
