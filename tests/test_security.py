@@ -591,6 +591,60 @@ def test_a_member_declaring_more_than_its_shape_is_refused(tmp_path):
         read_npz(path, {"suggested": [(4,)]})
 
 
+def _npz_member(path: Path, name: str, descr: str, shape: tuple, nbytes: int) -> None:
+    """An archive whose one member has the header ``descr``/``shape`` and ``nbytes`` zeros."""
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        with z.open(name, "w", force_zip64=True) as member:
+            head = io.BytesIO()
+            np.lib.format.write_array_header_1_0(
+                head, {"descr": descr, "fortran_order": False, "shape": shape}
+            )
+            member.write(head.getvalue() + b"\0" * nbytes)
+
+
+def test_a_member_of_the_expected_shape_with_a_wide_dtype_is_refused_before_inflating(tmp_path):
+    """'suggested' of the right shape (16,) but of 1 MiB records: 16 MiB that must never be
+    inflated (the shape alone bounded nothing; 512 MiB went through before)."""
+    path = tmp_path / "suggest.npz"
+    _npz_member(path, "suggested.npy", "|V1048576", (16,), 16 * 2**20)
+    assert path.stat().st_size < 2**20
+    proc = _tlharl(
+        "learn",
+        "tlharl/FrozenLake-v0",
+        "--algo",
+        "haql",
+        "--suggestions",
+        str(path),
+        "--episodes",
+        "3",
+        "--save",
+        "q.npz",
+        "--no-progress",
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 2
+    line = _one_line(proc)
+    assert "'suggested.npy' has dtype |V1048576" in line and "no tlharl array" in line
+    assert not (tmp_path / "q.npz").exists()
+
+
+def test_a_text_member_above_its_bound_is_refused_before_inflating(tmp_path, monkeypatch):
+    from tlharl import files
+    from tlharl.errors import FileFormatError
+
+    monkeypatch.setattr(files, "MAX_TEXT_BYTES", 4096)
+    path = tmp_path / "q.npz"
+    _npz_member(path, "meta.npy", "<U2000", (), 8000)  # a metadata string of 8000 bytes
+    with pytest.raises(FileFormatError, match="8000 bytes of text, more than the 4096"):
+        files.read_npz(path, {"meta": [()]}, names=("meta",))
+    _npz_member(path, "meta.npy", "<U1000", (), 4000)
+    assert files.read_npz(path, {"meta": [()]}, names=("meta",))["meta"].shape == ()
+    for descr in ("<f16", "<c16", "<M8[s]", "|V8"):
+        _npz_member(path, "q.npy", descr, (2,), 2 * np.dtype(descr).itemsize)
+        with pytest.raises(FileFormatError, match="which no tlharl array has"):
+            files.read_npz(path, {"q": [(2,)]})
+
+
 @pytest.mark.parametrize("command", ["report", "resume"])
 def test_a_fifo_for_a_unit_or_heuristic_file_is_refused_without_blocking(
     finished, tmp_path, command

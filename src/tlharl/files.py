@@ -404,6 +404,27 @@ def read_npy(
 
 #: An ``.npz`` member tlharl does not read is refused above this declared size (bytes).
 MAX_EXTRA_MEMBER_BYTES = 64 * 1024
+#: Largest text member (a JSON metadata string, a list of names) read from an ``.npz``.
+MAX_TEXT_BYTES = 64 * 2**20
+
+
+def _check_dtype(dtype: np.dtype, nbytes: int, where: str) -> None:
+    """Refuse, before a member is inflated, a dtype no tlharl array has: numbers wider than
+    8 bytes, structured or void records, dates; text above :data:`MAX_TEXT_BYTES`. So a
+    member of the expected shape cannot hold more than that shape of plain numbers."""
+    if dtype.fields is None and dtype.subdtype is None:
+        if dtype.kind in "biuf" and dtype.itemsize <= 8:
+            return
+        if dtype.kind in "US":
+            if nbytes <= MAX_TEXT_BYTES:
+                return
+            raise FileFormatError(
+                f"{where} holds {nbytes} bytes of text, more than the {MAX_TEXT_BYTES} accepted"
+            )
+    raise FileFormatError(
+        f"{where} has dtype {dtype.str}, which no tlharl array has (numbers of at most 8 "
+        "bytes, or text)"
+    )
 
 
 def _checked_member(
@@ -423,6 +444,7 @@ def _checked_member(
         raise FileFormatError(
             f"{where} declares {info.file_size} bytes, more than its shape {shape} needs"
         )
+    _check_dtype(dtype, nbytes, where)
     return shape, dtype, nbytes
 
 
@@ -546,7 +568,9 @@ def read_npz(
     Raises:
         FileFormatError: a missing, non-regular, truncated or non-``.npz`` file, an
             object array, a shape that is not accepted, a member declaring more bytes
-            than its shape, a large unknown member, or more than ``max_bytes`` of arrays.
+            than its shape, a dtype no tlharl array has or too much text
+            (:func:`_check_dtype`), a large unknown member, or more than ``max_bytes``
+            of arrays.
     """
     path = Path(path)
     shapes = dict(shapes or {})
