@@ -737,6 +737,35 @@ def test_a_plan_beyond_memory_is_refused_before_anything_runs(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize(
+    ("extra", "expected"),
+    [
+        (["--sessions", "10000000"], "--sessions must be in [1, 100000]"),
+        (["--episodes", "10000001"], "--episodes must be in [1, 10000000]"),
+        (["--sessions", "100000", "--episodes", "10000000"], "fewer sessions or episodes"),
+    ],
+)
+def test_learn_refuses_sessions_it_cannot_hold_before_anything_runs(tmp_path, extra, expected):
+    proc = _tlharl(
+        "learn",
+        "tlharl/FrozenLake-v0",
+        *extra,
+        "--save",
+        "q.npz",
+        "--no-progress",
+        cwd=tmp_path,
+        env=_env(tmp_path, TLHARL_MEMORY_LIMIT="1G"),
+        timeout=120,
+    )
+    assert proc.returncode == 2
+    assert expected in _one_line(proc)
+    assert list(tmp_path.iterdir()) == []  # nothing written, not even the loop cache
+    from tlharl.experiments.sections import MAX_EPISODES, MAX_SESSIONS
+
+    page = _tlharl("learn", "--help", cwd=tmp_path).stdout
+    assert f"at most {MAX_SESSIONS}" in page and f"at most {MAX_EPISODES}" in " ".join(page.split())
+
+
 # --------------------------------------------------------------------------- escaping
 
 HOSTILE_TITLES = [

@@ -52,7 +52,9 @@ def add_parser(subparsers) -> None:
         + ", ".join(f"{name} ({info.paper_name})" for name, info in ALGORITHMS.items())
         + " (default q)",
     )
-    p.add_argument("--episodes", type=int, default=1000, help="episodes (default 1000)")
+    p.add_argument(
+        "--episodes", type=int, default=1000, help="episodes, at most 10000000 (default 1000)"
+    )
     p.add_argument(
         "--seed",
         type=int,
@@ -66,8 +68,9 @@ def add_parser(subparsers) -> None:
         type=int,
         default=None,
         metavar="N",
-        help="N independent sessions; the file then holds each metric per session "
-        "and episode (shape (N, episodes)) and session 0's Q table",
+        help="N independent sessions (at most 100000, and their metrics must fit in "
+        "memory); the file then holds each metric per session and episode (shape "
+        "(N, episodes)) and session 0's Q table",
     )
     helps, defaults = parameter_help(), parameter_defaults()
     for name, kind in _NUMERIC.items():
@@ -148,15 +151,17 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from tlharl.envs.resolve import discrete_sizes, kernel_of, make_env
-    from tlharl.experiments.sections import MAX_COUNT
+    from tlharl.experiments.sections import MAX_EPISODES, MAX_SESSIONS
     from tlharl.files import atomic_file
     from tlharl.learn.qfile import save_q
     from tlharl.learn.session import Session
     from tlharl.rng import session_seed
 
     config = _config(args)
-    if not 1 <= args.episodes <= MAX_COUNT:
-        raise ConfigError(f"--episodes must be in [1, {MAX_COUNT}], got {args.episodes}")
+    if not 1 <= args.episodes <= MAX_EPISODES:
+        raise ConfigError(f"--episodes must be in [1, {MAX_EPISODES}], got {args.episodes}")
+    if args.sessions is not None and not 1 <= args.sessions <= MAX_SESSIONS:
+        raise ConfigError(f"--sessions must be in [1, {MAX_SESSIONS}], got {args.sessions}")
     if not 0 <= args.seed < 2**63:
         raise ConfigError(f"--seed must be in [0, 2**63 - 1], got {args.seed}")
     target = output_path(args.save, (".npz",))
@@ -173,8 +178,8 @@ def run(args: argparse.Namespace) -> int:
             f"tlharl: note: {config.algo} without --suggestions runs as plain "
             "ε-greedy (no state has a suggestion)\n"
         )
-    if args.sessions is not None and not 1 <= args.sessions <= MAX_COUNT:
-        raise ConfigError(f"--sessions must be in [1, {MAX_COUNT}], got {args.sessions}")
+    if args.sessions is not None:
+        _check_sessions_fit(args, config, kernel, env)
     seeds = (
         [args.seed]
         if args.sessions is None
@@ -188,12 +193,14 @@ def run(args: argparse.Namespace) -> int:
         total=args.episodes * len(seeds), unit="ep", disable=args.no_progress, file=sys.stderr
     )
     start = time.perf_counter()
-    with bar:
-        results = [
-            _one_session(env, kernel, config, seed, args.episodes, suggested, bar) for seed in seeds
-        ]
+    with bar:  # session 0 whole (its Q table is saved), the others' metrics only
+        result = _one_session(env, kernel, config, seeds[0], args.episodes, suggested, bar)
+        per_session = [result.metrics]
+        for seed in seeds[1:]:
+            per_session.append(
+                _one_session(env, kernel, config, seed, args.episodes, suggested, bar).metrics
+            )
     seconds = time.perf_counter() - start
-    result = results[0]
     meta = {
         "env": args.env,
         "env_options": options,
@@ -206,11 +213,35 @@ def run(args: argparse.Namespace) -> int:
     metrics = result.metrics
     if args.sessions is not None:
         meta.update(sessions=args.sessions, session_seeds=seeds, q_session=0)
-        metrics = {k: np.stack([r.metrics[k] for r in results]) for k in result.metrics}
+        metrics = {k: np.stack([m[k] for m in per_session]) for k in result.metrics}
     with atomic_file(target) as handle:
         save_q(handle, result.q, meta, metrics, visits=result.visits)
     _summary(args, config, metrics, result.q.shape, seconds, target, compile_s)
     return 0
+
+
+def _check_sessions_fit(args: argparse.Namespace, config: LearnerConfig, kernel, env) -> None:
+    """Refuse (MemoryLimitError, one line) before anything runs ``--sessions`` whose metrics
+    (kept for every session and episode, then saved) would not fit in memory
+    (:func:`tlharl.learn.memory.session_bytes`; ``$TLHARL_MEMORY_LIMIT``, else available)."""
+    from tlharl.envs.resolve import discrete_sizes
+    from tlharl.errors import MemoryLimitError
+    from tlharl.learn.memory import available_bytes, session_bytes
+
+    n_states, n_actions = (
+        (kernel.n_states, kernel.n_actions) if kernel is not None else discrete_sizes(env)
+    )
+    need = session_bytes(
+        n_states, n_actions, config.uses_traces, True, args.episodes, args.sessions
+    )
+    limit = available_bytes()
+    if limit is not None and need > limit:
+        raise MemoryLimitError(
+            f"--sessions {args.sessions} x --episodes {args.episodes}: the metrics of every "
+            f"session and episode need about {need / 2**30:.1f} GiB, more than the "
+            f"{limit / 2**30:.1f} GiB available (TLHARL_MEMORY_LIMIT); use fewer sessions "
+            "or episodes"
+        )
 
 
 def _one_session(
