@@ -645,6 +645,68 @@ def test_a_text_member_above_its_bound_is_refused_before_inflating(tmp_path, mon
             files.read_npz(path, {"q": [(2,)]})
 
 
+def _replace_results(folder: Path, change) -> Path:
+    import pyarrow.parquet as pq
+
+    path = folder / "grid-sec" / "results.parquet"
+    table = change(pq.read_table(path))
+    pq.write_table(table, path, compression="zstd")
+    return path
+
+
+def _repeat(table, n: int):
+    import pyarrow as pa
+
+    return pa.concat_tables([table.slice(0, 1)] * n).combine_chunks()
+
+
+def _algorithm_text(table, text: str):
+    import pyarrow as pa
+
+    i = table.schema.get_field_index("algorithm")
+    return table.set_column(i, "algorithm", pa.array([text] * table.num_rows))
+
+
+def _list_column(table):
+    import pyarrow as pa
+
+    return table.append_column("extra", pa.array([[1, 2]] * table.num_rows))
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        (lambda t: _repeat(t, 2_000_000), "holds 2000000 rows, more than the 24 its spec makes"),
+        (lambda t: _algorithm_text(t, "A" * 2**20), "bytes of data for 24 rows"),
+        (lambda t: _algorithm_text(t, "A" * 2000), "a text of 2000 bytes, more than the 1024"),
+        (_list_column, "column 'extra' is list<element: int64>, not numbers or text"),
+    ],
+    ids=["rows", "long-text-footer", "long-text", "list-column"],
+)
+def test_a_results_table_is_bounded_from_its_footer_before_it_is_read(
+    received, tmp_path, change, expected
+):
+    path = _replace_results(received, change)
+    assert path.stat().st_size < 2**20  # 2 million rows or 24 MiB of text: a small file
+    for command in ("report", "plot"):
+        proc = _tlharl(command, str(received), cwd=tmp_path, env=_env(tmp_path))
+        assert proc.returncode == 2
+        assert expected in _one_line(proc)
+    assert not (received / "report.md").exists() and not (received / "figures").exists()
+
+
+def test_results_whose_spec_plans_more_than_memory_are_refused_before_reading(received, tmp_path):
+    path = received / "grid-sec" / "spec.json"
+    spec = json.loads(path.read_text())
+    spec.update(sessions=100_000, episodes=10_000_000)
+    path.write_text(json.dumps(spec))
+    proc = _tlharl(
+        "report", str(received), cwd=tmp_path, env=_env(tmp_path, TLHARL_MEMORY_LIMIT="1G")
+    )
+    assert proc.returncode == 2
+    assert "2000000000000 result rows" in _one_line(proc)
+
+
 @pytest.mark.parametrize("command", ["report", "resume"])
 def test_a_fifo_for_a_unit_or_heuristic_file_is_refused_without_blocking(
     finished, tmp_path, command

@@ -70,21 +70,118 @@ def read_small(path: Path, missing: str, root: str | Path | None = None) -> byte
         raise FileFormatError(f"{path.parent}: {missing}") from None
 
 
-def read_parquet(path: Path, *, metadata_only: bool = False, root: str | Path | None = None) -> Any:
+#: Most columns a results table may have (tlharl writes 17).
+MAX_COLUMNS = 64
+#: Longest text value of a results table (an algorithm name, a stability label), bytes.
+MAX_TEXT_BYTES = 1024
+#: Uncompressed bytes per row a results table's footer may declare (numbers and short text).
+MAX_ROW_BYTES = MAX_COLUMNS * 8 + 2 * MAX_TEXT_BYTES
+
+
+def _bounded(path: Path, meta: Any, schema: pa.Schema, max_rows: int) -> list[str]:
+    """Refuse (FileFormatError, one line), from the footer alone, a table that would inflate
+    beyond its bound: more than ``max_rows`` rows, more than :data:`MAX_COLUMNS` columns, a
+    column that is not numbers or text, or more than :data:`MAX_ROW_BYTES` per row of data
+    uncompressed. Returns the text columns (read dictionary-encoded, then checked)."""
+    if meta.num_rows > max_rows:
+        raise FileFormatError(
+            f"{path}: holds {meta.num_rows} rows, more than the {max_rows} its spec makes"
+        )
+    if meta.num_columns > MAX_COLUMNS:
+        raise FileFormatError(
+            f"{path}: {meta.num_columns} columns, more than the {MAX_COLUMNS} accepted"
+        )
+    text = []
+    for field in schema:
+        if pa.types.is_string(field.type) or pa.types.is_large_string(field.type):
+            text.append(field.name)
+        elif not (
+            pa.types.is_integer(field.type)
+            or pa.types.is_floating(field.type)
+            or pa.types.is_boolean(field.type)
+            or pa.types.is_null(field.type)
+        ):
+            raise FileFormatError(
+                f"{path}: column {field.name!r} is {field.type}, not numbers or text"
+            )
+    data = sum(meta.row_group(i).total_byte_size for i in range(meta.num_row_groups))
+    if data > max(meta.num_rows, 1) * MAX_ROW_BYTES:
+        raise FileFormatError(
+            f"{path}: {data} bytes of data for {meta.num_rows} rows, more than the "
+            f"{MAX_ROW_BYTES} per row accepted"
+        )
+    return text
+
+
+def _decoded(path: Path, table: pa.Table, text: list[str]) -> pa.Table:
+    """``table`` with its dictionary-encoded text columns decoded, each value first checked
+    to be at most :data:`MAX_TEXT_BYTES` (so decoding stays within rows x that)."""
+    import pyarrow.compute as pc
+
+    for name in text:
+        i = table.schema.get_field_index(name)
+        column = table.column(i)
+        if not pa.types.is_dictionary(column.type):
+            continue
+        for chunk in column.chunks:
+            longest = pc.max(pc.binary_length(chunk.dictionary)).as_py() or 0
+            if longest > MAX_TEXT_BYTES:
+                raise FileFormatError(
+                    f"{path}: column {name!r} holds a text of {longest} bytes, more "
+                    f"than the {MAX_TEXT_BYTES} accepted"
+                )
+        plain = column.type.value_type
+        table = table.set_column(i, table.schema.field(i).with_type(plain), column.cast(plain))
+    return table
+
+
+def read_parquet(
+    path: Path,
+    *,
+    metadata_only: bool = False,
+    root: str | Path | None = None,
+    max_rows: int | None = None,
+) -> Any:
     """A Parquet file of a results folder (its metadata alone with ``metadata_only``), read
     from a regular file that is no link (a FIFO or a planted link is refused in one line),
     in this thread: no thread pool (the tables are small, and a pool that cannot start its
-    threads — memory exhausted — makes pyarrow wait forever instead of failing)."""
+    threads — memory exhausted — makes pyarrow wait forever instead of failing).
+
+    With ``max_rows`` (the rows its spec makes), the footer is checked before any data is
+    read (:func:`_bounded`): a small file declaring millions of rows, many columns, or
+    long text is refused in one line instead of being inflated."""
     try:
         with open_regular(path, follow=False, root=root) as handle:
             if metadata_only:
                 return pq.read_metadata(handle)
-            with pq.ParquetFile(handle, pre_buffer=False) as parquet:
-                return parquet.read(use_threads=False)
+            text: list[str] = []
+            if max_rows is not None:
+                with pq.ParquetFile(handle, pre_buffer=False) as parquet:
+                    text = _bounded(path, parquet.metadata, parquet.schema_arrow, max_rows)
+                handle.seek(0)
+            with pq.ParquetFile(handle, pre_buffer=False, read_dictionary=text) as parquet:
+                table = parquet.read(use_threads=False)
+            return _decoded(path, table, text) if text else table
     except FileNotFoundError:
         raise FileFormatError(f"{path}: no such file") from None
     except (OSError, pa.ArrowException) as exc:
         raise FileFormatError(f"{path}: unreadable Parquet: {exc}".splitlines()[0]) from None
+
+
+def _check_memory(directory: str | Path, rows: int) -> None:
+    """Refuse (MemoryLimitError, one line) results whose rows cannot be held here (the run's
+    plan, :mod:`tlharl.experiments.plan`: its table, its DataFrame and the report's copies)."""
+    from tlharl.errors import MemoryLimitError
+    from tlharl.experiments.plan import MERGE_COPIES, ROW_BYTES
+    from tlharl.learn.memory import available_bytes
+
+    need = MERGE_COPIES * rows * ROW_BYTES
+    limit = available_bytes()
+    if limit is not None and need > limit:
+        raise MemoryLimitError(
+            f"{directory}: its spec makes {rows} result rows, about {need / 2**30:.1f} GiB "
+            f"to read, more than the {limit / 2**30:.1f} GiB available (TLHARL_MEMORY_LIMIT)"
+        )
 
 
 def read_results(directory: str | Path):
@@ -95,7 +192,10 @@ def read_results(directory: str | Path):
             f"{directory}: no {RESULTS_FILE}; run the experiment first "
             "(an interrupted run resumes when started again)"
         )
-    table = read_parquet(path)
+    spec = read_spec(directory)
+    rows = len(spec.algorithms) * spec.sessions * spec.episodes
+    _check_memory(directory, rows)
+    table = read_parquet(path, max_rows=rows)
     missing = [c for c in KEY_COLUMNS if c not in table.column_names]
     if missing:
         raise FileFormatError(f"{path}: missing column(s) {', '.join(missing)}")

@@ -501,7 +501,9 @@ class ResultStore:
         tables = []
         for a in range(len(self.spec.algorithms)):
             for s in range(self.spec.sessions):
-                t = read_parquet(self.unit_path(a, s), root=self.directory)
+                t = read_parquet(
+                    self.unit_path(a, s), root=self.directory, max_rows=self.spec.episodes
+                )
                 tables.append(t.replace_schema_metadata(None))
         try:
             # units of algorithms without a heuristic (or written by an older tlharl) lack the
