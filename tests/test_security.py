@@ -839,9 +839,17 @@ HOSTILE_TITLES = [
 ]
 
 
+#: Control characters and a bidirectional override: a terminal escape, NUL, a carriage
+#: return, U+202E (text shown right to left).
+CONTROL_TITLE = "\x1b[31mred\x1b[0m nul\x00 cr\r rtl\u202edesrever"
+
+
 def test_hostile_spec_strings_are_escaped_in_every_renderer(tmp_path):
+    title = " | ".join([*HOSTILE_TITLES, CONTROL_TITLE])
     (tmp_path / "grid.toml").write_text(
-        SPEC.replace('title = "TITLE"', f"title = {json.dumps(' | '.join(HOSTILE_TITLES))}"),
+        SPEC.replace('title = "TITLE"', f"title = {json.dumps(title)}").replace(
+            'name = "HAQL"', 'name = "<img src=x onerror=alert(2)> $\\\\frac$"'
+        ),
         encoding="utf-8",
     )
     proc = _tlharl(
@@ -856,12 +864,19 @@ def test_hostile_spec_strings_are_escaped_in_every_renderer(tmp_path):
         env=_env(tmp_path),
     )
     assert proc.returncode == 0, proc.stderr
-    md = (tmp_path / "out" / "report.md").read_text()
+    assert all(ln.startswith("tlharl: compiling") for ln in proc.stderr.splitlines() if ln)
+    texts = []
+    for name in ("report.md", "summary.md"):  # every Markdown file tlharl writes
+        md = (tmp_path / "out" / name).read_text()
+        texts.append(md)
+        assert "<script" not in md and "<img src=x" not in md and "](javascript" not in md
+        assert "&lt;script>" in md and "](http://tracker" not in md
+        assert "&lt;img src=x onerror=alert(2)>" in md
     page = (tmp_path / "out" / "report.html").read_text()
-    assert "<script" not in md and "<img src=x" not in md and "](javascript" not in md
-    assert "&lt;script>" in md and "](http://tracker" not in md
     assert "<script" not in page and "<img src=x" not in page
     assert "&lt;script&gt;" in page
+    for text in (*texts, page):
+        assert not any(c in text for c in "\x1b\x00\r\u202e") and "\ufffd[31mred" in text
     assert any((tmp_path / "out" / "figures").glob("grid-sec_curves.png"))
 
 

@@ -63,6 +63,23 @@ def check_document(data: Any, source: str, error: type[TlharlError] = FileFormat
     return data
 
 
+#: Characters a shown string never carries: control characters (terminal escapes, NUL,
+#: carriage returns; tab and line feed are kept) and the bidirectional overrides and
+#: isolates that make text display in another order than it reads.
+_UNPRINTABLE = {
+    **{c: "\ufffd" for c in range(0x20) if c not in (0x09, 0x0A)},
+    **{c: "\ufffd" for c in range(0x7F, 0xA0)},
+    **{c: "\ufffd" for c in (*range(0x202A, 0x202F), *range(0x2066, 0x206A))},
+}
+
+
+def printable(text: str) -> str:
+    """``text`` with every control character (but tab and line feed) and every
+    bidirectional override replaced by U+FFFD: what a report, a page or a figure shows of
+    a string from a spec (``"\\x1b[31m"`` can recolour no terminal, NUL ends no file)."""
+    return text.translate(_UNPRINTABLE)
+
+
 def _utf8_safe(text: str) -> bool:
     try:
         text.encode("utf-8")

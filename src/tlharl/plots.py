@@ -39,6 +39,7 @@ from matplotlib.figure import Figure
 
 from tlharl import stats
 from tlharl.directions import BETTER
+from tlharl.documents import printable
 from tlharl.errors import ConfigError
 from tlharl.files import atomic_file
 from tlharl.learn.metrics import METRIC_LABELS  # the y-axis words, from the one metrics table
@@ -175,13 +176,15 @@ def _wrap(title: str, width: int = 78) -> str:
 
 def plain_text(text: str) -> str:
     """``text`` shown as typed: every ``$`` escaped, so Matplotlib never reads it as
-    mathtext (a spec's ``$\\frac$`` would otherwise end the run in a parser error)."""
-    return text.replace("$", r"\$")
+    mathtext (a spec's ``$\\frac$`` would otherwise end the run in a parser error), and
+    control characters replaced (:func:`tlharl.documents.printable`: no font has them)."""
+    return printable(text).replace("$", r"\$")
 
 
 def _as_plain_text(fig: Figure) -> None:
-    """Every title, axis label and legend entry of ``fig`` drawn as plain text (no mathtext);
-    tick labels from strings go through :func:`plain_text` where they are set."""
+    """Every title, axis label and legend entry of ``fig`` drawn as plain text (no mathtext,
+    control characters replaced); tick labels from strings go through :func:`plain_text`
+    where they are set."""
     texts = list(fig.texts)
     for legend in fig.legends:
         texts += legend.get_texts()
@@ -191,6 +194,7 @@ def _as_plain_text(fig: Figure) -> None:
             texts += ax.get_legend().get_texts()
     for text in texts:
         text.set_parse_math(False)
+        text.set_text(printable(text.get_text()))
 
 
 def save_figure(fig: Figure, stem: str | Path, formats: Sequence[str] = FORMATS) -> list[Path]:

@@ -7,7 +7,6 @@ resource (inline CSS) and refers to the figures by relative paths.
 
 from __future__ import annotations
 
-import html
 import math
 import os
 import platform
@@ -25,6 +24,7 @@ from tlharl.report import sections
 from tlharl.report import sources as source_sections
 from tlharl.report.experiment import ExperimentReport
 from tlharl.report.summary import chance_notes
+from tlharl.report.text import html_text, md_cell, md_text
 from tlharl.rng import session_seed
 
 
@@ -445,27 +445,6 @@ def _document(
     return doc
 
 
-#: What could open inline HTML, an autolink or a comment in Markdown: "<" before a letter,
-#: "/", "!" or "?" ("p < 0.01" is left as it is).
-_MD_TAG = re.compile(r"<(?=[A-Za-z/!?])")
-#: An "&" that would read as a character reference ("&lt;", "&#60;").
-_MD_ENTITY = re.compile(r"&(?=#?\w+;)")
-#: What could open an inline link or image ("](") or a link definition ("]:").
-_MD_LINK = re.compile(r"\](?=[(:])")
-
-
-def md_text(text: str) -> str:
-    """``text`` as Markdown that renders as the same text: inline HTML, autolinks, links
-    and images neutralised (a spec's ``<script>`` or ``<img onerror=...>`` shows as text,
-    ``[x](javascript:...)`` is no link), line breaks kept inside the block."""
-    text = _MD_TAG.sub("&lt;", _MD_ENTITY.sub("&amp;", text))
-    return _MD_LINK.sub(r"]\\", text).replace("\n", " ")
-
-
-def _md_cell(text: str) -> str:
-    return md_text(text.replace("\\", "\\\\").replace("|", "\\|"))
-
-
 def render_markdown(doc: Sequence[tuple]) -> str:
     """Render a block list as Markdown."""
     out: list[str] = []
@@ -480,11 +459,11 @@ def render_markdown(doc: Sequence[tuple]) -> str:
                 continue
         elif kind == "table":
             header, rows = block[1], block[2]
-            out.append("| " + " | ".join(_md_cell(h) for h in header) + " |")
+            out.append("| " + " | ".join(md_cell(h) for h in header) + " |")
             out.append("|" + "|".join(" --- " for _ in header) + "|")
-            out.extend("| " + " | ".join(_md_cell(c) for c in row) + " |" for row in rows)
+            out.extend("| " + " | ".join(md_cell(c) for c in row) + " |" for row in rows)
         elif kind == "img":
-            out.append(f"![{_md_cell(block[2])}]({block[1]})")
+            out.append(f"![{md_cell(block[2])}]({block[1]})")
         elif kind == "ul":
             out.extend("- " + md_text(item) for item in block[1])
         out.append("")
@@ -521,7 +500,7 @@ def render_html(doc: Sequence[tuple]) -> str:
     """Render the same block list as a standalone HTML page (no external resource); every
     heading carries an anchor and, with two or more second-level headings, a list of
     contents after the first heading links to them."""
-    esc = html.escape
+    esc = html_text
     title = next((b[2] for b in doc if b[0] == "h"), "tlharl report")
     out = [
         "<!DOCTYPE html>",

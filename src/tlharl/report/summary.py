@@ -30,6 +30,7 @@ from tlharl.claims import ClaimResult
 from tlharl.report import sections
 from tlharl.report.experiment import ExperimentReport
 from tlharl.report.sources import source_gain
+from tlharl.report.text import md_cell, md_text
 
 #: Version of the summary record's layout.
 SUMMARY_VERSION = 1
@@ -195,7 +196,7 @@ def build_summary(
 
 
 def _cell(text: str) -> str:
-    return text.replace("|", "\\|").replace("\n", " ")
+    return md_cell(text)
 
 
 def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
@@ -232,12 +233,12 @@ def render_summary(summary: Mapping[str, Any]) -> str:
         steps = f", {e['episode_steps']:,}-step cap" if e.get("episode_steps") else ""
         better = "higher" if e["direction"] == "higher" else "lower"
         lines += [
-            f"**{e['title']}** (`{e['name']}`): {e['metric']} per episode, {better} is "
+            f"**{md_text(e['title'])}** (`{e['name']}`): {e['metric']} per episode, {better} is "
             f"better; {e['episodes']} episodes{steps}. Means over sessions.",
             "",
         ]
         if e.get("check_first"):  # what needs a look comes before the numbers
-            lines += ["Check first:", "", *(f"- {f}" for f in e["check_first"]), ""]
+            lines += ["Check first:", "", *(f"- {md_text(f)}" for f in e["check_first"]), ""]
         rows = [
             [
                 _labelled(r["algorithm"], r["role"]),
