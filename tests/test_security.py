@@ -180,23 +180,50 @@ def test_the_report_shows_action_names_stored_at_run_time(received, tmp_path):
 # --------------------------------------------------------------------------- imports
 
 
-@pytest.mark.parametrize("name", ["json5", "cffi", "ray", "pyarrow"])
-def test_a_module_beside_a_spec_without_references_never_runs(tmp_path, name):
+#: Modules tlharl imports lazily, and modules every worker process imports as it starts
+#: (multiprocessing's forkserver and resource tracker are ``python -c`` processes, which
+#: put their working folder first on ``sys.path``): planted beside a spec, none may run.
+SHADOWING = ("json5", "cffi", "ray", "pyarrow", "numpy", "pickle", "socket", "multiprocessing")
+
+
+@pytest.mark.parametrize("backend", ["serial", "processes"])
+def test_a_module_beside_a_spec_without_references_never_runs(tmp_path, backend):
     (tmp_path / "grid.toml").write_text(SPEC, encoding="utf-8")
-    (tmp_path / f"{name}.py").write_text(PLANTED)
-    proc = _tlharl(
+    for name in SHADOWING:
+        (tmp_path / f"{name}.py").write_text(PLANTED)
+    proc = _tlharl(  # run from the spec's folder, as `cd folder; tlharl reproduce spec` does
         "reproduce",
         "grid.toml",
         "--out",
         "out",
         "--backend",
-        "serial",
+        backend,
+        "--workers",
+        "2",
         "--no-progress",
         cwd=tmp_path,
         env=_env(tmp_path),
     )
     assert proc.returncode == 0, proc.stderr
     assert _markers(tmp_path) == []
+
+
+@pytest.mark.parametrize("before", [None, "0"])
+def test_workers_start_without_the_working_folder_and_get_the_environment_back(monkeypatch, before):
+    """The pool's processes start with PYTHONSAFEPATH=1 (no working folder first on their
+    sys.path); each worker then has the user's value again, and so does this process."""
+    from tlharl.experiments.backends import PoolMap
+
+    if before is None:
+        monkeypatch.delenv("PYTHONSAFEPATH", raising=False)
+    else:
+        monkeypatch.setenv("PYTHONSAFEPATH", before)
+    pool = PoolMap(os.getenv, ["PYTHONSAFEPATH"], 1)
+    try:
+        assert list(pool) == [(0, before)]
+    finally:
+        pool.close()
+    assert os.environ.get("PYTHONSAFEPATH") == before
 
 
 def test_a_module_the_spec_names_is_imported_from_its_folder(tmp_path):

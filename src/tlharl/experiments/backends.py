@@ -30,12 +30,41 @@ UNITS_KEPT = "the finished units are kept; rerun to resume"
 WORKER_DIED = f"a worker died; {UNITS_KEPT}"
 
 
-def _worker_init(parent_pid: int) -> None:
-    """Set up a pool worker: leave Ctrl-C to the parent, and exit when the parent is gone.
+#: The variable that keeps Python from putting the working folder first on ``sys.path``.
+_SAFE_PATH = "PYTHONSAFEPATH"
+
+
+@contextlib.contextmanager
+def _safe_path() -> Iterator[str | None]:
+    """Within the block, the Python processes started (multiprocessing's resource tracker,
+    forkserver and spawned workers, all ``python -c``) do not put the working folder first
+    on ``sys.path`` (``PYTHONSAFEPATH=1``): a ``pickle.py`` or ``numpy.py`` beside the spec
+    being run never shadows the installed module there (docs/security.md). Yields the
+    variable's value before, which :func:`_worker_init` restores in each worker (so what a
+    provider starts sees the user's own environment)."""
+    before = os.environ.get(_SAFE_PATH)
+    os.environ[_SAFE_PATH] = "1"
+    try:
+        yield before
+    finally:
+        if before is None:
+            os.environ.pop(_SAFE_PATH, None)
+        else:
+            os.environ[_SAFE_PATH] = before
+
+
+def _worker_init(parent_pid: int, safe_path: str | None = None) -> None:
+    """Set up a pool worker: leave Ctrl-C to the parent, exit when the parent is gone, and
+    give it the user's ``PYTHONSAFEPATH`` back (``safe_path``: its value before
+    :func:`_safe_path`).
 
     A parent killed with SIGKILL cannot stop its workers; each one polls for it and
     exits instead of finishing (and then idling on) a unit nobody will collect.
     """
+    if safe_path is None:
+        os.environ.pop(_SAFE_PATH, None)
+    else:
+        os.environ[_SAFE_PATH] = safe_path
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # ignored now: drop it
 
@@ -103,7 +132,6 @@ class PoolMap:
 
     def __init__(self, fn, items: Sequence, workers: int) -> None:
         import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
 
         # A worker killed mid-unit leaves its queue's semaphores to multiprocessing's resource
         # tracker, which frees them and then prints a warning of its own that would follow
@@ -124,8 +152,15 @@ class PoolMap:
         # with a traceback while it imports tlharl.
         from multiprocessing import resource_tracker
 
-        resource_tracker.ensure_running()
         self._clean = False
+        with _safe_path() as safe_path:  # every process started here: no working folder first
+            resource_tracker.ensure_running()
+            self._start(fn, items, workers, ctx, safe_path)
+
+    def _start(self, fn, items: Sequence, workers: int, ctx, safe_path: str | None) -> None:
+        """Start the pool and submit every item (:meth:`__init__`)."""
+        from concurrent.futures import ProcessPoolExecutor
+
         try:
             # this process's own Ctrl-C is held back too: raised in the middle of the start
             # (by a library thread that took the signal), it left a worker being started
@@ -138,7 +173,7 @@ class PoolMap:
                         max_workers=max(1, min(workers, len(items))),
                         mp_context=ctx,
                         initializer=_worker_init,
-                        initargs=(os.getpid(),),
+                        initargs=(os.getpid(), safe_path),
                     )
                     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})  # kept, whatever ran
                     self._futures = {self._pool.submit(fn, item): i for i, item in enumerate(items)}
