@@ -226,6 +226,32 @@ def test_workers_start_without_the_working_folder_and_get_the_environment_back(m
     assert os.environ.get("PYTHONSAFEPATH") == before
 
 
+#: Modules the command imports before and while it reads a results folder.
+STARTUP = ("__future__", "signal", "tomllib", "argparse", "matplotlib", "pandas", "scipy")
+
+
+@pytest.mark.parametrize(
+    "command", [[TLHARL], [sys.executable, "-P", "-m", "tlharl.cli"]], ids=["tlharl", "python-P"]
+)
+def test_the_command_never_imports_from_its_working_folder(received, tmp_path, command):
+    """`cd received; tlharl report .`: nothing in the working folder shadows a module. (Plain
+    `python -m tlharl.cli` puts the working folder first on sys.path before tlharl runs a
+    line — Python's rule — hence `-P` there: docs/security.md.)"""
+    for name in STARTUP:
+        (received / f"{name}.py").write_text(PLANTED)
+    proc = subprocess.run(
+        [*command, "report", "."],
+        cwd=received,
+        capture_output=True,
+        text=True,
+        env=_env(tmp_path),
+        timeout=600,
+        stdin=subprocess.DEVNULL,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert _markers(received) == []
+
+
 def test_a_module_the_spec_names_is_imported_from_its_folder(tmp_path):
     folder = tmp_path / "spec"
     folder.mkdir()
