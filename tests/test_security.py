@@ -208,6 +208,32 @@ def test_a_module_beside_a_spec_without_references_never_runs(tmp_path, backend)
     assert _markers(tmp_path) == []
 
 
+@pytest.mark.ray
+def test_ray_workers_never_import_from_the_drivers_working_folder(tmp_path):
+    """Ray puts the driver's working folder first on every worker's sys.path: tlharl
+    connects from a fresh empty folder instead (a numpy.py beside the spec ran there)."""
+    pytest.importorskip("ray")
+    (tmp_path / "grid.toml").write_text(SPEC, encoding="utf-8")
+    for name in ("numpy", "pyarrow", "pickle"):
+        (tmp_path / f"{name}.py").write_text(PLANTED)
+    proc = _tlharl(
+        "reproduce",
+        "grid.toml",
+        "--out",
+        "out",
+        "--backend",
+        "ray",
+        "--workers",
+        "2",
+        "--no-progress",
+        cwd=tmp_path,
+        env=_env(tmp_path),
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert _markers(tmp_path) == []
+    assert (tmp_path / "out" / "grid-sec" / "results.parquet").exists()
+
+
 @pytest.mark.parametrize("before", [None, "0"])
 def test_workers_start_without_the_working_folder_and_get_the_environment_back(monkeypatch, before):
     """The pool's processes start with PYTHONSAFEPATH=1 (no working folder first on their

@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import signal
 import socket
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Iterator, Sequence
@@ -229,15 +231,19 @@ def _ray(tasks: Sequence[UnitTask], workers: int, address: str | None) -> Iterat
         raise ConfigError("the ray backend needs Ray: pip install 'tlharl[ray]'") from None
     if not tasks:
         return
+    here = os.getcwd()
     with contextlib.ExitStack() as stack:
         stack.enter_context(_driver_quiet(ray))  # left last: after ray.shutdown below
         if not ray.is_initialized():
             if address is None:  # a local instance: its processes end with this one
                 stack.enter_context(_reaped())
-            _ray_init(ray, workers, address)
+            private = tempfile.mkdtemp(prefix="tlharl-ray-")  # removed after the shutdown
+            stack.callback(shutil.rmtree, private, ignore_errors=True)
+            with _working_folder(private):
+                _ray_init(ray, workers, address)
             stack.callback(ray.shutdown)
-        remote = ray.remote(num_cpus=1, max_retries=0)(run_unit)
-        refs = [remote.remote(t) for t in tasks]
+        remote = ray.remote(num_cpus=1, max_retries=0)(_ray_unit)
+        refs = [remote.remote(t, here) for t in tasks]
         try:
             while refs:
                 done, refs = ray.wait(refs, num_returns=1)
@@ -246,6 +252,35 @@ def _ray(tasks: Sequence[UnitTask], workers: int, address: str | None) -> Iterat
         finally:
             for ref in refs:
                 ray.cancel(ref, force=True)
+
+
+@contextlib.contextmanager
+def _working_folder(folder: str) -> Iterator[None]:
+    """Within the block, this process works in ``folder``.
+
+    ``ray.init`` adds the driver's working folder to the front of every worker's
+    ``sys.path`` (and a local instance's processes start in it): connected from a fresh
+    empty folder of ours, no ``numpy.py`` or ``pyarrow.py`` beside the spec being run is
+    ever imported by a worker (docs/security.md). :func:`_ray_unit` works in the driver's
+    folder again."""
+    here = os.getcwd()
+    os.chdir(folder)
+    try:
+        yield
+    finally:
+        os.chdir(here)
+
+
+def _ray_unit(task: UnitTask, folder: str) -> tuple:
+    """:func:`~tlharl.experiments.units.run_unit` in a Ray worker, working in the driver's
+    folder ``folder`` (when this machine has it) as the other backends' units do."""
+    try:
+        current: str | None = os.getcwd()
+    except OSError:  # a working folder removed under the worker
+        current = None
+    if current != folder and os.path.isdir(folder):
+        os.chdir(folder)
+    return run_unit(task)
 
 
 @contextlib.contextmanager
