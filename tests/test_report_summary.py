@@ -248,3 +248,51 @@ def test_the_paper_section_says_what_was_simulated_in_place_of_which_robot():
         )
         == []
     )
+
+
+def _unstable_sweep():
+    """TLHAQ(λ=0.9) 100 steps better than TLHAQL in every episode (exact: no noise in the
+    difference), 2 of its 4 sessions unstable; a claim "better up to episode 5"."""
+    rng = np.random.default_rng(7)
+    base = rng.normal(500.0, 10.0, (4, 10))
+    df = _frame({"TLHAQL": base, "TLHAQ(λ=0.9)": base - 100.0 + rng.normal(0.0, 1.0, (4, 10))})
+    verdicts = {"TLHAQL": ["stable"] * 4, "TLHAQ(λ=0.9)": ["unstable"] * 2 + ["stable"] * 2}
+    df["stability"] = [verdicts[a][s] for a, s in zip(df["algorithm"], df["session"], strict=True)]
+    df["max_abs_q"] = np.where(df["stability"] == "unstable", 4e13, 50.0)
+    claim = Claim(
+        a="TLHAQ(λ=0.9)", b="TLHAQL", kind="better_up_to", paper_episode=5, figure="Fig. 10b"
+    )
+    return report.ExperimentReport(
+        name="lambda-sweep",
+        results=df,
+        metric="steps",
+        direction="lower",
+        baselines=("TLHAQL",),
+        claims=(claim,),
+        base_seed=2017,
+    )
+
+
+def test_a_claim_from_unstable_sessions_says_so_in_the_summary_and_its_second_reading(tmp_path):
+    """The README's verdicts come from summary.md: a verdict drawn from unstable sessions
+    carries the qualification the report gives it, beside the second reading."""
+    files = report.write_report(tmp_path, [_unstable_sweep()], formats=("png",))
+    (r,) = files.claims
+    assert r.caveat == "2 of 4 sessions of TLHAQ(λ=0.9) unstable" and r.run_text
+    summary = json.loads((tmp_path / "summary.json").read_text(encoding="utf-8"))
+    (c,) = summary["experiments"][0]["claims"]
+    assert (c["caveat"], c["second"]) == (r.caveat, r.run_text)
+    md = (tmp_path / "summary.md").read_text(encoding="utf-8")
+    assert md == render_summary(summary)
+    row = next(line for line in md.splitlines() if line.startswith("| Fig. 10b |"))
+    assert row == (
+        f"| Fig. 10b | {r.claim.paper_text} | {r.measured_text} | {r.verdict} — 2 of 4 "
+        f"sessions of TLHAQ(λ=0.9) unstable | {r.run_text} |"
+    )
+    assert "| verdict (per episode: the paper's reading) | second reading (session means) |" in md
+    # a record written before the caveat and the second reading were kept renders as it did
+    old = {k: v for k, v in c.items() if k not in ("caveat", "second")}
+    e = {**summary["experiments"][0], "claims": [old]}
+    text = render_summary({"made_by": {}, "experiments": [e]})
+    assert "| figure | the paper's claim | here | verdict |" in text
+    assert f"| {r.verdict} |" in text and "second reading" not in text

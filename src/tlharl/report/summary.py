@@ -9,7 +9,10 @@ that record into Markdown, and is the only function that does: the report folder
 output for a stored ``summary.json``, so the README can be checked against the run.
 
 A claim marked ``supported`` whose second algorithm (B) scores below the experiment's
-uniform-random control over the run is said to rest on a baseline below chance.
+uniform-random control over the run is said to rest on a baseline below chance. A claim
+keeps what the report says of it: the qualification of a reading that uses unstable
+sessions (``caveat``, beside its verdict) and the second reading on session means
+(``second``), so the README's verdicts are never drawn from unstable sessions unsaid.
 
 Numbers are formatted by :func:`fmt`: one decimal below 100, none from 100 on.
 """
@@ -85,6 +88,8 @@ def _claim(
         "claim": c.paper_text,
         "here": r.measured_text,
         "verdict": r.verdict,
+        "caveat": r.caveat,
+        "second": r.run_text,
         "note": note,
     }
 
@@ -218,6 +223,27 @@ def _interval(low: float | None, high: float | None) -> str:
     return "—" if low is None or high is None else f"[{fmt(low)}, {fmt(high)}]"
 
 
+def _claims_table(claims: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The claims' table: the per-episode verdict (the paper's reading) with its caveat and
+    note, and the second reading on session means where the record holds one (records
+    written before it was kept have neither, and keep their four columns)."""
+    second = any("second" in c for c in claims)
+    header = ["figure", "the paper's claim", "here", "verdict"]
+    if second:
+        header = [*header[:3], "verdict (per episode: the paper's reading)"]
+        header.append("second reading (session means)")
+    rows = []
+    for c in claims:
+        verdict = c["verdict"]
+        for extra in (c.get("caveat"), c.get("note")):
+            verdict += f" — {extra}" if extra else ""
+        row = [c["figure"], c["claim"], c["here"], verdict]
+        if second:
+            row.append(c.get("second") or "—")
+        rows.append(row)
+    return _table(header, rows)
+
+
 def render_summary(summary: Mapping[str, Any]) -> str:
     """The summary record as Markdown (the report's ``summary.md``, the README section)."""
     made = summary.get("made_by", {})
@@ -271,18 +297,7 @@ def render_summary(summary: Mapping[str, Any]) -> str:
             )
             lines.append("")
         if e.get("claims"):
-            lines += _table(
-                ["figure", "the paper's claim", "here", "verdict"],
-                [
-                    [
-                        c["figure"],
-                        c["claim"],
-                        c["here"],
-                        c["verdict"] + (f" — {c['note']}" if c.get("note") else ""),
-                    ]
-                    for c in e["claims"]
-                ],
-            )
+            lines += _claims_table(e["claims"])
             lines.append("")
     return "\n".join(lines).rstrip("\n") + "\n"
 
