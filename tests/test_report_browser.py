@@ -89,7 +89,12 @@ def test_the_report_says_the_transferred_suggestions_walk_into_a_hole(lake_trans
         "(5 rollouts): 5 terminated."
     )
     assert line in md
-    assert f"- from 0 (row 0, column 0): terminates without the goal at {run.end} (row " in md
+    row, column = divmod(run.end, 8)
+    assert (
+        "- from 0 (row 0 [fraction of height], column 0 [fraction of width]; start): terminates "
+        f"without the goal at {run.end} (row {row / 7:.3g} [fraction of height], column "
+        f"{column / 7:.3g} [fraction of width]; hole) after {run.steps} steps (each of 5 seeds)"
+    ) in md
     assert transfer.rollout[0].endswith("5 terminated")
     # the oracle is found by its role, not its name, and its own rollout reaches the goal
     assert transfer.oracle == "HAQL reference" and by["HAQL reference"].oracle is None

@@ -13,8 +13,10 @@ import pytest
 from gymnasium.envs.toy_text.frozen_lake import MAPS
 
 from tlharl.cli.casebase import add_parser
+from tlharl.envs.base import KernelSpec
+from tlharl.envs.frozenlake import make_kernel
 from tlharl.envs.gridworld import make_kernel as grid_kernel
-from tlharl.envs.resolve import make_env
+from tlharl.envs.resolve import make_env, state_kinds
 from tlharl.transfer import rollout as R
 from tlharl.transfer.agreement import agreement, as_optimal_set, optimal_set_of_q
 
@@ -123,7 +125,8 @@ def test_a_users_four_by_four_transfer_walks_into_a_hole_of_the_eight_by_eight(t
     # on its own lake the case base reaches the goal ...
     assert run_cli(["casebase", "suggest", str(cb), *lake, "--out", str(tmp_path / "s4.npz")]) == 0
     text = capsys.readouterr().out
-    assert "from 0 (row 0, column 0): reaches the goal in 6 steps (each of 5 seeds)" in text
+    start = "from 0 (row 0 [fraction of height], column 0 [fraction of width]; start)"
+    assert f"{start}: reaches the goal in 6 steps (each of 5 seeds)" in text
     # ... on the 8x8 it walks into a hole, and says so
     assert (
         run_cli(["casebase", "suggest", str(cb), *lake, "-o", "map_name=8x8", "--out", str(out)])
@@ -137,7 +140,12 @@ def test_a_users_four_by_four_transfer_walks_into_a_hole_of_the_eight_by_eight(t
     assert run.outcome == "terminated"
     assert "".join(MAPS["8x8"])[run.end] == "H"  # a hole
     assert "rollout: following the suggestions from 1 start (5 rollouts): 5 terminated" in text
-    assert f"terminates without the goal at {run.end} (row " in text
+    row, column = divmod(run.end, 8)  # the cell of the hole, as the lake's features give it
+    assert (
+        f"{start}: terminates without the goal at {run.end} (row {row / 7:.3g} [fraction of "
+        f"height], column {column / 7:.3g} [fraction of width]; hole) after {run.steps} steps "
+        "(each of 5 seeds)"
+    ) in text
     meta = json.loads(str(np.load(out)["meta"]))
     assert meta["rollout"][0].endswith("5 terminated")
 
@@ -206,3 +214,28 @@ def test_rollout_seeds_are_checked_and_zero_skips_the_rollout(tmp_path, capsys):
     )
     assert "rollout:" not in capsys.readouterr().out
     assert "rollout" not in json.loads(str(np.load(out)["meta"]))
+
+
+def test_labels_keep_the_features_units_and_say_what_a_state_is():
+    """A value without its unit misleads (the 8x8 lake's row 5 is "row 0.714" in fractions of
+    its height); where the env says what a state is (FrozenLake's tiles), the label says it."""
+    names = ("row [fraction of height]", "column [fraction of width]")
+    values = np.array([[0.0, 0.0], [5 / 7, 2 / 7]])
+    label = R.state_labels(names, values, kinds=("start", "hole"))
+    assert label(0) == "0 (row 0 [fraction of height], column 0 [fraction of width]; start)"
+    assert label(1) == "1 (row 0.714 [fraction of height], column 0.286 [fraction of width]; hole)"
+    assert R.state_labels(("state",), np.array([[3.0]]))(0) == "0 (state 3)"  # no unit given
+    assert R.state_labels(("a", "b"), values, max_features=1, kinds=("", "hole"))(1) == "1 (hole)"
+    assert R.state_labels((), values)(1) == "1"
+
+
+def test_both_lakes_name_their_tiles():
+    tlharl_lake = make_env("tlharl/FrozenLake-v0", map_name="8x8", is_slippery=False)
+    gym_lake = gym.make("FrozenLake-v1", map_name="8x8", is_slippery=False)
+    tiles = {"S": "start", "F": "frozen", "H": "hole", "G": "goal"}
+    expected = tuple(tiles[c] for c in "".join(MAPS["8x8"]))
+    assert state_kinds(tlharl_lake) == expected == state_kinds(gym_lake)
+    assert state_kinds(gym.make("CliffWalking-v1")) == ()
+    kernel = make_kernel("4x4")
+    with pytest.raises(ValueError, match="state_kinds must name every state or none"):
+        KernelSpec(**{**kernel.__dict__, "state_kinds": ("hole",)})

@@ -76,6 +76,9 @@ class KernelSpec:
             :func:`tlharl.rng.uniform_words`): the engine's loop then keeps the
             environment's generator in registers. ``step`` must give exactly
             the same transitions (write it as a wrapper of ``step_words``).
+        state_kinds: optionally, what each discrete state is, in a word, for the
+            sentences about it ("hole", "goal"; FrozenLake's tiles): one per state,
+            or ``()`` when the environment does not say.
     """
 
     name: str
@@ -90,6 +93,7 @@ class KernelSpec:
     features: Callable[[np.ndarray], np.ndarray] | None = None
     feature_names: tuple[str, ...] = field(default=())
     step_words: Any = None
+    state_kinds: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         params = np.ascontiguousarray(self.params, dtype=np.float64)
@@ -97,6 +101,8 @@ class KernelSpec:
         object.__setattr__(self, "params", params)
         if self.n_states < 1 or self.n_actions < 1 or self.state_size < 1 or self.max_steps < 1:
             raise ValueError(f"{self.name}: sizes must be >= 1")
+        if self.state_kinds and len(self.state_kinds) != self.n_states:
+            raise ValueError(f"{self.name}: state_kinds must name every state or none")
         if self.max_steps > MAX_EPISODE_STEPS:
             raise ConfigError(
                 f"{self.name}: max_steps must be at most {MAX_EPISODE_STEPS:,} "

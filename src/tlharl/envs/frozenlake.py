@@ -32,6 +32,8 @@ from tlharl.rng import uniform_words
 from tlharl.validate import choice, option
 
 _TILE = {"S": 0.0, "F": 1.0, "H": 2.0, "G": 3.0}
+#: What each tile is, in a word (the sentences about a state: "… at 42 (…; hole)").
+TILE_KINDS = {"S": "start", "F": "frozen", "H": "hole", "G": "goal"}
 # params: nrow, ncol, slippery, success_rate, the two slip thresholds, the tiles row-major,
 # then the next-state table next[s * 4 + direction] (no division in the step)
 _HEADER = 6
@@ -199,6 +201,7 @@ def build_kernel(options: FrozenLakeOptions) -> KernelSpec:
         features=features,
         feature_names=("row [fraction of height]", "column [fraction of width]"),
         step_words=step_words,
+        state_kinds=tuple(TILE_KINDS[c] for c in "".join(rows)),
     )
 
 

@@ -290,6 +290,13 @@ def state_features(env: gym.Env) -> describe.StateFeatures:
     return describe.StateFeatures(tuple(kernel.feature_names), values)
 
 
+def state_kinds(env: gym.Env) -> tuple[str, ...]:
+    """What each state of ``env`` is, in a word ("hole"), where the env says it: a tlharl
+    kernel's ``state_kinds``, Gymnasium's FrozenLake tiles; ``()`` otherwise."""
+    kernel = kernel_of(env)
+    return tuple(kernel.state_kinds) if kernel is not None else describe.state_kinds(env)
+
+
 def goal_rule(env: gym.Env) -> Callable[[float, bool, dict], bool] | None:
     """What counts as a goal on an env without a kernel (``None`` for kernels: their flag)."""
     return None if kernel_of(env) is not None else _extras(env).goal

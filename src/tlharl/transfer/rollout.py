@@ -226,17 +226,26 @@ def rollout(
 
 
 def state_labels(
-    names: Sequence[str], values: np.ndarray, max_features: int = 4
+    names: Sequence[str],
+    values: np.ndarray,
+    max_features: int = 4,
+    kinds: Sequence[str] = (),
 ) -> Callable[[int], str]:
-    """``label(s)``: ``"s (row 1, column 4)"`` from the case features (units dropped),
-    the index alone when there are more than ``max_features`` features."""
-    short = [n.split(" [")[0] for n in names]
+    """``label(s)``: ``"s (row 0.714 [fraction of height], column 0.286 [fraction of
+    width]; hole)"`` from the case features ``"name [unit]"``, each value with its unit
+    (a value read without it can mislead: a row 0.714 is no row), and what the state is
+    (``kinds``, where the env says it); the index alone when there are more than
+    ``max_features`` features (the kind still said)."""
+    split = [(n.split(" [")[0], n[len(n.split(" [")[0]) :]) for n in names]
 
     def label(s: int) -> str:
-        if not short or len(short) > max_features or not 0 <= s < len(values):
-            return str(s)
-        parts = ", ".join(f"{n} {float(v):.3g}" for n, v in zip(short, values[s], strict=True))
-        return f"{s} ({parts})"
+        kind = kinds[s] if 0 <= s < len(kinds) and kinds[s] else ""
+        if not split or len(split) > max_features or not 0 <= s < len(values):
+            return f"{s} ({kind})" if kind else str(s)
+        parts = ", ".join(
+            f"{n} {float(v):.3g}{unit}" for (n, unit), v in zip(split, values[s], strict=True)
+        )
+        return f"{s} ({parts}; {kind})" if kind else f"{s} ({parts})"
 
     return label
 
@@ -327,9 +336,10 @@ def report_lines(
     limit: int | None = 10,
 ) -> list[str]:
     """:func:`summary` then :func:`describe` of the rollouts of ``table`` on ``env``,
-    states labelled by their case features."""
-    from tlharl.envs.resolve import state_features
+    states labelled by their case features and what they are (:func:`state_labels`)."""
+    from tlharl.envs.resolve import state_features, state_kinds
 
     runs = rollout(env, table, range(seeds), cap)
     features = state_features(env)
-    return [summary(runs), *describe(runs, state_labels(features.names, features.values), limit)]
+    label = state_labels(features.names, features.values, kinds=state_kinds(env))
+    return [summary(runs), *describe(runs, label, limit)]
