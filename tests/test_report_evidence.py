@@ -87,6 +87,27 @@ def test_unstable_sessions_are_counted_first_and_qualify_every_reading(tmp_path)
     assert f"- sweep: {UNSTABLE}" in md
 
 
+def test_every_table_that_uses_unstable_sessions_says_so():
+    """The comparisons' tables (per episode and on session means) carry the caveat of their
+    summary sentence; the metrics and aggregates tables count an algorithm's unstable
+    sessions beside its name; a stable algorithm's rows are unchanged."""
+    exp = _unstable_experiment()
+    evs = sections.comparison_evidence(exp)
+    tables = [b for b in sections.evidence_blocks(exp, evs) if b[0] == "table"]
+    tables += [b for b in sections.metrics_blocks(exp) if b[0] == "table"]
+    tables += [b for b in sections.aggregate_blocks(exp) if b[0] == "table"]
+    assert len(tables) == 4
+    pair = "TLHAQ(λ=0.9) vs Q (7 of 10 sessions of TLHAQ(λ=0.9) unstable)"
+    per_episode, run_level, metrics, aggregates = (t[2] for t in tables)
+    assert [row[0] for row in per_episode] == [pair]
+    assert [row[0] for row in run_level] == [pair, pair]  # the whole run and the window
+    assert sorted(row[0] for row in metrics) == ["Q", "TLHAQ(λ=0.9) (7 of 10 sessions unstable)"]
+    assert sorted(row[1] for row in aggregates) == [
+        "Q",
+        "TLHAQ(λ=0.9) (7 of 10 sessions unstable)",
+    ]
+
+
 def test_the_bound_is_named_when_recorded():
     exp = _unstable_experiment()
     df = exp.results.assign(q_bound=1e4)

@@ -135,6 +135,23 @@ def flags(exp: ExperimentReport) -> list[str]:
     return out
 
 
+def _algorithm_cell(exp: ExperimentReport, name: str, stab: dict[str, stability.Stability]) -> str:
+    """An algorithm's name in a table: "(control)" for a control, and the count of its
+    unstable sessions when it has any ("TLHAQ(λ=0.9) (16 of 30 sessions unstable)")."""
+    s = stab.get(name)
+    flagged = f" ({s.flagged} of {s.sessions} sessions unstable)" if s and s.flagged else ""
+    return name + (" (control)" if name in exp.controls else "") + flagged
+
+
+def _pair_cell(
+    exp: ExperimentReport, e: evidence.ComparisonEvidence, stab: dict[str, stability.Stability]
+) -> str:
+    """ "A vs B" in a table, with the caveat its summary sentence carries (unstable
+    sessions of A or B; without recorded verdicts, the sessions that warned)."""
+    caveat = stability.caveat(stab, e.a, e.b, warned=exp.run_warnings)
+    return f"{e.a} vs {e.b}" + (f" ({caveat})" if caveat else "")
+
+
 def _claim_item(r: ClaimResult) -> str:
     text = f"Claim “{r.claim.paper_text}”: per episode (the paper's reading) {r.verdict_text}"
     text += f" ({r.detail if r.verdict == 'not computable' else r.measured_text})"
@@ -178,11 +195,11 @@ def summary_blocks(
     return [("h", 3, "Summary"), ("ul", items)]
 
 
-def _run_row(e: evidence.ComparisonEvidence, r: run_level.RunEffect) -> list[str]:
+def _run_row(pair: str, r: run_level.RunEffect) -> list[str]:
     span = f"{r.first}–{r.last}" + (" (whole run)" if r.whole_run else "")
     d = "no variance" if r.d is None else f"{_num(r.d, 2)} {wording.ci_d(r.d_low, r.d_high)}"
     cells = [
-        f"{e.a} vs {e.b}",
+        pair,
         span,
         _num(r.diff),
         f"[{_num(r.welch_low)}, {_num(r.welch_high)}]",
@@ -222,6 +239,7 @@ def evidence_blocks(
         "d (per-episode SDs)",
         "detectable at 80 % power: d (≈ units)",
     ]
+    stab = stability.session_stability(exp.results)
     rows = []
     for e in evs:
         per_dir = stats.expected_by_chance(e.n_episodes, e.alpha, e.sided, per_direction=True)
@@ -231,7 +249,7 @@ def evidence_blocks(
         )
         rows.append(
             [
-                f"{e.a} vs {e.b}",
+                _pair_cell(exp, e, stab),
                 wording.item_set(e.better, e.first_better, e.last_better),
                 wording.item_set(e.worse, e.first_worse, e.last_worse),
                 f"{per_dir:.1f} / {e.bound_direction}",
@@ -256,7 +274,7 @@ def evidence_blocks(
         "paired p",
         "r (A, B session means)",
     ]
-    run_rows = [_run_row(e, r) for e in evs for r in e.runs]
+    run_rows = [_run_row(_pair_cell(exp, e, stab), r) for e in evs for r in e.runs]
     paired = any(r.paired for e in evs for r in e.runs)
     seeds = (
         "Sessions are paired: session i of every algorithm uses the seed "
@@ -338,9 +356,10 @@ def metrics_blocks(exp: ExperimentReport) -> list[Block]:
             stats.to_arrays(extra[recorded.astype(bool)], share) if recorded.any() else {}
         )
     header = ["algorithm", "sessions", *columns, *(label for _, label in derived)]
+    stab = stability.session_stability(df)
     rows = []
     for name, x0 in arrays[keys[0]].items():
-        cells = [name + (" (control)" if name in exp.controls else ""), str(x0.shape[0])]
+        cells = [_algorithm_cell(exp, name, stab), str(x0.shape[0])]
         for m in keys:
             if m in shares and name in exp.baselines:
                 cells.append("—")  # no heuristic
@@ -366,11 +385,12 @@ def aggregate_blocks(exp: ExperimentReport, seed: int = 0) -> list[Block]:
     curves = stats.to_arrays(exp.results, exp.metric)
     strata = _session_strata(exp)
     rng = np.random.default_rng(seed)
+    stab = stability.session_stability(exp.results)
     scored = []
     for name, x in curves.items():
         s = strata.get(name)
         auc = aggregates.auc(x)
-        cells = [name + (" (control)" if name in exp.controls else ""), str(x.shape[0])]
+        cells = [_algorithm_cell(exp, name, stab), str(x.shape[0])]
         found = [
             aggregates.stratified_bootstrap(scores, fn, rng, strata=s, n_boot=1000)
             for scores, fn in (
