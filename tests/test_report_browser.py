@@ -1,8 +1,9 @@
 """A user's FrozenLake 4x4 -> 8x8 transfer run as an experiment: its report says that the
-suggestions walk into a hole and measures agreement with an oracle by role; and the report's
-HTML page loaded in a real browser (Debian's Chromium driven by Playwright, no browser
-download): no console error, every image loads, every internal link resolves, a screenshot of
-the first screen."""
+suggestions walk into a hole and measures agreement with an oracle by role; and the HTML pages
+of that report and of a quick run of a paper preset (``tlharl reproduce lambda-sweep
+--quick``: the curves with unstable sessions, controls, t-figures) loaded in a real browser
+(Debian's Chromium driven by Playwright, no browser download): no console error, every image
+loads, every internal link resolves, a screenshot of the first screen."""
 
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from test_transfer_rollout import four_by_four_q_star
 from tlharl import report
 from tlharl.cbr import build_case_base, save_case_base
 from tlharl.envs.resolve import make_env, state_features
+from tlharl.errors import TlharlWarning
 from tlharl.experiments.runner import run_experiment
 from tlharl.experiments.spec import ExperimentSpec
 from tlharl.transfer import rollout as R
@@ -118,7 +120,20 @@ def _chromium() -> str | None:
     return None
 
 
-def test_the_html_report_in_a_real_browser(request, tmp_path):
+@pytest.fixture(scope="module")
+def quick_paper_run(tmp_path_factory):
+    """`tlharl reproduce lambda-sweep --quick`, serial: a paper preset's report."""
+    from tlharl.reproduce import reproduce
+
+    out = tmp_path_factory.mktemp("quick") / "results-quick"
+    # its unstable TLHAQ(λ=0.9) sessions: one warning line for the learner, after the run
+    with pytest.warns(TlharlWarning, match=r"lambda-sweep: TLHAQ\(λ=0\.9\): \d+ of 8 sessions"):
+        outcome = reproduce(["lambda-sweep"], out=out, quick=True, backend="serial", progress=False)
+    return out, outcome.report
+
+
+@pytest.mark.parametrize("run", ["lake_transfer", "quick_paper_run"])
+def test_the_html_report_in_a_real_browser(request, tmp_path, run):
     sync_api = pytest.importorskip(
         "playwright.sync_api",
         reason="Playwright for Python is not installed "
@@ -127,7 +142,7 @@ def test_the_html_report_in_a_real_browser(request, tmp_path):
     executable = _chromium()
     if executable is None:
         pytest.skip("no Chromium on PATH (apt-get install chromium, or set TLHARL_CHROMIUM)")
-    _out, files = request.getfixturevalue("lake_transfer")  # the run, once the browser is there
+    _out, files = request.getfixturevalue(run)  # the run, once the browser is there
     page_url = files.html.resolve().as_uri()
     errors: list[str] = []
     with sync_api.sync_playwright() as pw:
