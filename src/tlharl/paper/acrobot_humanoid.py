@@ -64,11 +64,17 @@ relative to link 1, as a positive hip or ankle step does.
 **Velocities.** The humanoid's state has none: each posture is a static
 equilibrium held by the servos, so θ̇1 = θ̇2 = 0. The paper's similarity is
 "the difference between the joint angles in the two domains". **Our
-deviation:** by default the velocities carry a small weight (0.01) in the
-distance, so the angles decide and among cases at equal angular distance the
-one closest to rest is reused. ``velocity_weight = 0`` is the literal,
-angles-only reading (preset algorithms "… (angles only)"); with it, ties
-between cases at one angular distance go to the lower case index.
+deviation:** by default the velocities carry a weight ``w = 0.01`` in the
+distance, d = √(Δφ1² + Δθ2² + w (Δθ̇1² + Δθ̇2²)). The weight multiplies
+*squared* differences, so a velocity counts at √w = 0.1 of an angle: not a
+tie-breaker but a term that decides coverage — a posture reuses a case only
+if the case is nearly at rest too (a case moving at 5.6 rad/s is 0.56 away at
+angular distance 0, beyond the default radius of 0.44), and with it about
+22 % of the postures get a suggestion at the paper's 9,000 episodes, against
+100 % without (the provider measures both, :func:`reuse_facts`).
+``velocity_weight = 0`` is the literal, angles-only reading (preset
+algorithms "… (angles only)"); with it, ties between cases at one angular
+distance go to the lower case index.
 
 **Action mapping.** Torque +1 / 0 / −1 on the elbow → +1° / no action / −1°
 on the chosen joint (:func:`tlharl.envs.humanoid.action_index`).
@@ -154,7 +160,8 @@ class AcrobotCaseBaseOptions(Options):
     angle_scale: float = option(1.0, "scale of the mapped angles")
     threshold: float | None = option(
         None,
-        "similarity threshold of Eq. 9; default the nearest case",
+        "similarity threshold; default the similarity at half the diagonal of one "
+        "(φ1, θ2) cell of the Acrobot's grid",
         kind="real",
         low=0.0,
         high=1.0,
