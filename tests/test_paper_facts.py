@@ -182,3 +182,26 @@ def test_case_facts_by_hand():
         ["0.50, 3.00", "shoot", "forward", "1"],
         ["0.50, 14.50", "hold", "stay", "0"],
     ]
+
+
+# ----------------------------------------------------------------------------- simulation
+
+
+@pytest.mark.parametrize(
+    "name", ["soccer-kilobot", "soccer-kilobot-rewards", "acrobot-humanoid", "lambda-sweep"]
+)
+def test_every_paper_experiment_says_it_simulates_the_robots_as_a_departure(name):
+    """A simulator in place of the paper's real robots is a departure from the paper, not
+    "as the paper": the modelling-choices table says so, and what it leaves untested."""
+    from tlharl.experiments.presets import get_preset
+    from tlharl.report.document import SIMULATED_TOPIC
+    from tlharl.report.sections import choices_blocks
+
+    spec = get_preset(name)
+    assert spec.claims  # a paper experiment
+    (sim,) = [c for c in spec.choices if c["topic"].startswith(SIMULATED_TOPIC)]
+    assert sim["deviation"] is True and "Not tested here" in sim["rationale"]
+    exp = type("E", (), {"choices": spec.choices})()
+    rows = choices_blocks(exp)[-1][2]
+    (row,) = [r for r in rows if r[0] == sim["topic"]]
+    assert row[3] == "our deviation from the paper"
