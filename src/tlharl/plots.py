@@ -140,18 +140,51 @@ def _check_formats(formats: Sequence[str]) -> tuple[str, ...]:
 LEGEND_CHARS_PER_INCH = 12.0
 
 
+#: Height (inches) a figure grows by for each line of legend text beyond
+#: :data:`LEGEND_FREE_LINES`, so that its axes keep their height.
+LEGEND_LINE_INCH = 0.16
+LEGEND_FREE_LINES = 3
+
+
+def _legend_layout(fig: Figure, labels: Sequence[str]) -> tuple[list[str], int, int]:
+    """The legend's labels wrapped to the figure's width, its columns (at most 3, as many
+    as the longest label lets fit) and its lines of text (the tallest entry of each row)."""
+    room = int(fig.get_figwidth() * LEGEND_CHARS_PER_INCH)
+    wrapped = ["\n".join(textwrap.wrap(t, room - 6)) or t for t in labels]
+    longest = max(len(line) for t in wrapped for line in t.split("\n"))
+    ncols = max(1, min(3, len(wrapped), room // (longest + 6)))
+    heights = [t.count("\n") + 1 for t in wrapped]
+    lines = sum(max(heights[i : i + ncols]) for i in range(0, len(heights), ncols))
+    return wrapped, ncols, lines
+
+
 def _legend_below(fig: Figure, ax: Axes) -> None:
     """The legend below the axes (outside them: it covers no curve), in as many columns
     (at most 3) as the longest label lets fit the figure's width, long labels wrapped."""
     handles, labels = ax.get_legend_handles_labels()
     if handles:
-        room = int(fig.get_figwidth() * LEGEND_CHARS_PER_INCH)
-        labels = ["\n".join(textwrap.wrap(t, room - 6)) or t for t in labels]
-        longest = max(len(line) for t in labels for line in t.split("\n"))
-        ncols = max(1, min(3, len(handles), room // (longest + 6)))
+        labels, ncols, _ = _legend_layout(fig, labels)
         fig.legend(
             handles, labels, loc="outside lower center", fontsize=8, ncols=ncols, frameon=False
         )
+
+
+def _grow_for_legend(fig: Figure, ax: Axes) -> None:
+    """Make ``fig`` taller by :data:`LEGEND_LINE_INCH` per legend line beyond
+    :data:`LEGEND_FREE_LINES` (before :func:`_legend_below`), so that a long legend does not
+    squeeze the axes and push the y label off the figure."""
+    _, labels = ax.get_legend_handles_labels()
+    if labels:
+        lines = _legend_layout(fig, labels)[2]
+        extra = LEGEND_LINE_INCH * max(0, lines - LEGEND_FREE_LINES)
+        fig.set_figheight(fig.get_figheight() + extra)
+
+
+def _line_style(i: int, dashed: bool) -> tuple[str, str]:
+    """Colour and line style of the ``i``-th curve: the ten colours of Matplotlib's cycle,
+    then the same colours dash-dotted (a control dashed), so that no two curves of one
+    figure (up to :data:`MAX_CURVES`) look alike."""
+    return f"C{i % 10}", "--" if dashed else ("-" if i < 10 else "-.")
 
 
 def _new_figure(width: float = 7.0, height: float = 4.2) -> tuple[Figure, Axes]:
@@ -245,7 +278,7 @@ def learning_curve_figure(
     n_sessions = []
     capped = []
     for i, (name, x) in enumerate(curves.items()):
-        color = f"C{i % 10}"
+        color, style = _line_style(i, name in dashed)
         if confidence is None:
             b = stats.t_band(x, window=window)
             low = high = None
@@ -264,7 +297,7 @@ def learning_curve_figure(
             b.mean,
             color=color,
             lw=1.6,
-            ls="--" if name in dashed else "-",
+            ls=style,
             label=label + ")",
         )
         if low is not None and np.isfinite(low).any():
@@ -284,6 +317,7 @@ def learning_curve_figure(
     sessions = ", ".join(sorted({str(n) for n in n_sessions}))
     head = title or f"Learning curves: mean of {sessions} sessions"
     ax.set_title(_wrap(head) + ("\n" + "; ".join(notes) if notes else ""), fontsize=10)
+    _grow_for_legend(fig, ax)
     _legend_below(fig, ax)
     return fig
 
