@@ -165,7 +165,7 @@ class AlgorithmSpec:
             ``None`` for Q-learning and Q(λ).
         provider_options: the provider's options.
         role: ``"main"``, ``"control"``, ``"oracle"`` (a control whose table is the
-            target's good policy) or ``"variant"`` (:mod:`.spec`'s docstring).
+            best policy at hand for the target) or ``"variant"`` (:mod:`.spec`'s docstring).
         sources: the number of independent heuristic sources (1 for learners
             without a heuristic).
     """

@@ -55,8 +55,10 @@ A spec is written as TOML (or chosen by preset name, :mod:`.presets`)::
 experiment's own algorithms, e.g. the paper's), ``"control"`` (a positive or
 negative control such as a wrong heuristic, drawn apart and never read as one
 of the experiment's algorithms), ``"oracle"`` (a control whose suggestions are
-the target's good policy: every other suggestion table's agreement is measured
-against it, against its optimal *set* when its provider writes one as
+the best policy at hand for the target: an optimal one where it has an exact
+model, else e.g. a majority vote of long Q-learning runs; every other
+suggestion table's agreement is measured against it, against its optimal
+*set* when its provider writes one as
 ``optimal_actions.npy`` in its work folder, :mod:`tlharl.transfer.agreement`)
 or ``"variant"`` (an alternative reading or modelling choice reported beside
 the main ones). The name plays no part. It changes no result and is not part

@@ -52,7 +52,7 @@ class ExperimentReport:
         episode_steps: steps per episode (or its cap), for the axis labels.
         controls: algorithms that are controls (an oracle or a wrong heuristic), not
             the paper's; drawn in their own figure.
-        oracles: the controls whose heuristic is the target's good policy.
+        oracles: the controls whose heuristic is the best policy at hand for the target.
         baselines: algorithms without a heuristic (Q-learning, Q(λ)).
         diagnostics: the heuristic diagnostics of every HA algorithm.
         choices: the modelling choices (``[[choices]]`` tables of the spec).
