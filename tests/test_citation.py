@@ -3,6 +3,7 @@ CITATION.cff), never under those of its reference [14]."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import yaml
@@ -17,12 +18,19 @@ TITLE = (
 WRONG = ("a Case Study " + "with Real Robots", "Matsu" + "ura")
 
 
+#: Every kind of text file the repository holds (the Kilobot firmware's C sources and the
+#: humanoid's MJCF model cite the paper too).
+SUFFIXES = (".py", ".md", ".toml", ".txt", ".cff", ".json", ".jsonl", ".html", ".c", ".h")
+SUFFIXES += (".xml", ".in", ".cfg", ".yml", ".yaml", ".sh")
+
+
 def _texts():
-    for folder in ("src", "docs", "examples", "tests"):
+    for folder in ("src", "docs", "examples", "tests", ".ci"):
         for path in (ROOT / folder).rglob("*"):
-            if path.suffix in (".py", ".md", ".toml", ".txt", ".cff", ".json", ".html"):
+            if path.is_file() and (path.suffix in SUFFIXES or folder == ".ci"):
                 yield path
-    yield from (ROOT / name for name in ("README.md", "CITATION.cff", "pyproject.toml"))
+    for name in ("README.md", "CITATION.cff", "pyproject.toml", "Makefile"):
+        yield ROOT / name
 
 
 def test_no_text_cites_the_paper_under_another_title_or_author_list():
@@ -30,6 +38,9 @@ def test_no_text_cites_the_paper_under_another_title_or_author_list():
         text = " ".join(path.read_text(encoding="utf-8", errors="replace").split())
         for wrong in WRONG:
             assert wrong.lower() not in text.lower(), f"{path.relative_to(ROOT)}: {wrong!r}"
+        # the short form names the paper's year, 2017 (its reference [14] is of 2016)
+        for year in re.findall(r"Bianchi et al\.?,? \(?(\d{4})", text):
+            assert year == "2017", f"{path.relative_to(ROOT)}: Bianchi et al. {year}"
 
 
 def test_citation_cff_references_the_paper_and_the_report_and_readme_name_it():
