@@ -329,6 +329,7 @@ def run_episode(
     assert robot.phase() == 3  # the episode is over
     robot.tick()
     assert robot.u32("host_rand_soft_calls") == 0  # the learner's own generator only
+    assert robot.u32("host_estimates_in_rx") == 0 < robot.u32("host_estimates")  # in loop()
     assert robot.lib.probe_rng() == gen.state or not reference  # the same number of draws
     return {
         "goals": goals,
@@ -700,6 +701,22 @@ def test_kilo_ticks_is_read_with_interrupts_off(exported, tmp_path):
             loads += 1
             assert masked, f"kilo_ticks read with interrupts on: {line.strip()}"
     assert loads >= 8  # at least two 4-byte reads (loop, setup)
+
+
+@needs_gcc
+def test_distance_is_estimated_in_loop_not_in_the_receive_interrupt(exported, tmp_path):
+    """kilolib calls the receive callback from an interrupt; estimate_distance (soft floating
+    point, 0.2-0.6 ms) runs in loop(), the callback only copies the measurement."""
+    program, out = exported
+    folder = tmp_path / "b"
+    shutil.copytree(out, folder)
+    robot = Robot(host_build(folder), program, 1)
+    for _ in range(5):
+        robot.hear((40, 60))
+    assert robot.u32("host_estimates") == 0
+    robot.tick_until(lambda: robot.phase() == 1)  # the listening step ends: readings taken
+    assert robot.u32("host_estimates") == 2 and robot.u32("host_estimates_in_rx") == 0
+    assert robot.lib.probe_state() == bins_of(program, (40, 60))
 
 
 def test_step_and_turn_ticks_use_kilolibs_clock_rate(tmp_path):

@@ -7,9 +7,11 @@
  *   host_deliver(role, mm)  a beacon message heard at mm millimetres
  *   host_set_seed(seed)     the 4 bytes rand_hard() returns (high byte first)
  *
- * and reads back the motors, the LED and how often rand_soft() was called (the
- * learner must not: it has its own generator); learner_probe.c reads the
- * program's state. estimate_distance returns the millimetres that
+ * and reads back the motors, the LED, how often rand_soft() was called (the
+ * learner must not: it has its own generator) and how often estimate_distance()
+ * was called, in all and from inside the receive callback (the learner must not:
+ * it is soft floating point, too slow for an interrupt); learner_probe.c reads
+ * the program's state. estimate_distance returns the millimetres that
  * host_deliver stored in the measurement's high_gain.
  */
 #include <stdint.h>
@@ -31,7 +33,9 @@ message_tx_success_t kilo_message_tx_success;
 
 uint8_t host_motor_left, host_motor_right, host_color;
 uint32_t host_spinups, host_rand_soft_calls, host_rand_hard_calls;
+uint32_t host_estimates, host_estimates_in_rx;
 static uint32_t host_seed;
+static uint8_t host_in_rx; /* 1 while kilo_message_rx runs (kilolib calls it from an ISR) */
 static void (*host_loop)(void);
 
 void kilo_init(void) { kilo_ticks = 0; }
@@ -42,7 +46,12 @@ void kilo_start(void (*setup)(void), void (*loop)(void))
     setup();
 }
 
-uint8_t estimate_distance(const distance_measurement_t *d) { return (uint8_t)d->high_gain; }
+uint8_t estimate_distance(const distance_measurement_t *d)
+{
+    host_estimates++;
+    host_estimates_in_rx += host_in_rx;
+    return (uint8_t)d->high_gain;
+}
 
 void set_motors(uint8_t left, uint8_t right)
 {
@@ -95,6 +104,7 @@ void host_boot(void)
 {
     host_loop = NULL;
     host_spinups = 0;
+    host_estimates = host_estimates_in_rx = 0;
     tl_program_main();
 }
 
@@ -112,6 +122,9 @@ void host_deliver(uint8_t role, uint8_t magic, uint8_t mm)
     m.data[0] = magic;
     m.data[1] = role;
     m.crc = message_crc(&m);
-    if (kilo_message_rx)
+    if (kilo_message_rx) {
+        host_in_rx = 1;
         kilo_message_rx(&m, &d);
+        host_in_rx = 0;
+    }
 }
