@@ -146,6 +146,23 @@ def test_tlhaql_export_runs_in_kilombo_and_shows_the_relocation_colour(kilombo, 
     assert set(rec["led"]["relocate"]) == {"yellow", "dim yellow"}  # it blinks
 
 
+def test_kilombo_robots_keep_no_state_in_globals(kilombo, exports, tmp_path):
+    """Kilombo shares a program's globals between its robots: the robots' code (learner.c,
+    tl_learner.c, beacon.c) has no writable global or static data; each robot's state is
+    its own user data (mydata)."""
+    _, folder = exports("TLHAQL (soccer case base)")
+    kb.run(folder, kilombo, 1, tmp_path / "run")  # builds build/kilombo/*.o
+    for name in ("learner.o", "tl_learner.o", "beacon.o"):
+        symbols = subprocess.run(
+            ["nm", str(folder / "build" / "kilombo" / name)],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.splitlines()
+        data = [ln for ln in symbols if len(ln.split()) == 3 and ln.split()[1] in set("BbDdCcGgSs")]
+        assert data == [], (name, data)
+
+
 def test_kilombo_runs_are_deterministic_and_seeds_differ(kilombo, exports, tmp_path):
     _, folder = exports("Q-learning")
     a, b, c = (kb.run(folder, kilombo, s, tmp_path / f"r{i}") for i, s in enumerate((2, 2, 3)))
