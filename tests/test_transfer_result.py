@@ -12,6 +12,11 @@ from tlharl.transfer.result import Transfer
 def test_shapes_and_ranges_are_checked():
     with pytest.raises(ConfigError, match="1-d"):
         Transfer(np.zeros((2, 2), dtype=np.int64))
+    # a scalar is not a one-state table, and a float table is not truncated to actions
+    with pytest.raises(ConfigError, match="1-d integer array"):
+        Transfer(np.int64(3))
+    with pytest.raises(ConfigError, match="got float64 of shape"):
+        Transfer(np.array([1.7, 0.0]))
     with pytest.raises(ConfigError, match=r"similarity must be 2 numbers in \[0, 1\]"):
         Transfer(np.zeros(2, dtype=np.int64), similarity=np.array([0.5, 1.5]))
     with pytest.raises(ConfigError, match="similarity"):

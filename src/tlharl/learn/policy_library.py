@@ -122,9 +122,15 @@ def past_policies(suggested: np.ndarray, n_states: int, n_actions: int) -> list[
             f"(n, {n_states}), one suggestion table per past policy; got {table.dtype} "
             f"{table.shape}"
         )
+    check_suggested_actions(table, n_actions)
+    return [np.ascontiguousarray(row, dtype=np.int64) for row in table]
+
+
+def check_suggested_actions(table: np.ndarray, n_actions: int) -> None:
+    """Refuse a suggestion table (or a stack of them) holding an entry that is neither
+    ``-1`` (no suggestion) nor an action in ``[0, n_actions)``."""
     if table.size and (table.min() < -1 or table.max() >= n_actions):
         raise ConfigError(f"suggested actions must be -1 (none) or in [0, {n_actions - 1}]")
-    return [np.ascontiguousarray(row, dtype=np.int64) for row in table]
 
 
 def session_library(

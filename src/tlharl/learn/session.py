@@ -23,7 +23,7 @@ from tlharl.errors import ConfigError, DivergenceError, TlharlWarning
 from tlharl.learn.config import LearnerConfig
 from tlharl.learn.memory import check_memory
 from tlharl.learn.metrics import check_record, empty_metrics
-from tlharl.learn.policy_library import session_library
+from tlharl.learn.policy_library import check_suggested_actions, session_library
 from tlharl.learn.traces import TraceSet
 from tlharl.rng import new_rng, session_seed
 from tlharl.validate import integer
@@ -130,8 +130,7 @@ def validate_suggested(suggested: np.ndarray | None, n_states: int, n_actions: i
             f"suggested must be an integer array of shape ({n_states},), "
             f"got {table.dtype} {table.shape}"
         )
-    if table.size and (table.min() < -1 or table.max() >= n_actions):
-        raise ConfigError(f"suggested actions must be -1 (none) or in [0, {n_actions - 1}]")
+    check_suggested_actions(table, n_actions)
     return np.ascontiguousarray(table, dtype=np.int64)
 
 

@@ -49,10 +49,15 @@ class Transfer:
     q: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        s = np.ascontiguousarray(self.suggested, dtype=np.int64)
-        n = s.shape[0] if s.ndim == 1 else -1
-        if s.ndim != 1:
-            raise ConfigError(f"suggested must be 1-d, got shape {s.shape}")
+        given = np.asarray(self.suggested)
+        if given.ndim != 1 or not (given.size == 0 or np.issubdtype(given.dtype, np.integer)):
+            # np.ascontiguousarray would make a scalar a one-state table and truncate floats
+            raise ConfigError(
+                f"suggested must be a 1-d integer array (one action or -1 per state), "
+                f"got {given.dtype} of shape {given.shape}"
+            )
+        s = np.ascontiguousarray(given, dtype=np.int64)
+        n = s.shape[0]
         object.__setattr__(self, "suggested", s)
         if self.similarity is not None:
             w = np.ascontiguousarray(self.similarity, dtype=np.float64)
