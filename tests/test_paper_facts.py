@@ -205,3 +205,32 @@ def test_every_paper_experiment_says_it_simulates_the_robots_as_a_departure(name
     rows = choices_blocks(exp)[-1][2]
     (row,) = [r for r in rows if r[0] == sim["topic"]]
     assert row[3] == "our deviation from the paper"
+
+
+def test_the_source_task_choice_states_the_acrobot_options_the_source_runs_with():
+    """Experiment 2's modelling-choices table gives the source task's goal region, step
+    cap, control period and grid as the Acrobot's balance task has them (finding 1: none
+    of them was in the report), and says which target postures reuse which cells."""
+    from tlharl.envs.acrobot.options import AcrobotOptions
+    from tlharl.experiments.presets import get_preset
+
+    o = AcrobotOptions.from_options("balance")
+    choices = {c["topic"]: c for c in get_preset("acrobot-humanoid").choices}
+    here = choices["source task (Acrobot balance)"]["here"]
+    bins = " x ".join(str(b) for b in o.resolved("bins"))
+    v1, v2 = (round(r / math.pi) for r in o.resolved("velocity_range"))
+    for piece in (
+        f"link 1 within {o.goal_theta1_tol:g} rad of the upright line",
+        f"elbow within {o.goal_theta2_tol:g} rad",
+        f"|dtheta1| < {o.goal_dtheta1_tol:g} rad/s, |dtheta2| < {o.goal_dtheta2_tol:g} rad/s",
+        f"{o.resolved('max_steps'):,} steps at most",
+        f"one action per {o.resolved('dt') * o.resolved('substeps'):g} s",
+        f"grid {bins} (velocities over +-{v1} pi, +-{v2} pi rad/s)",
+    ):
+        assert piece in here, piece
+    reuse = choices["which target postures reuse which source cells"]["here"]
+    assert "Hip: (leg tilt, torso tilt relative to the leg, 0, 0)" in reuse
+    assert "Ankle: (0, body tilt, 0, 0)" in reuse
+    links = {j: [ln.to_dict() for ln in ah.state_mapping(j).links] for j in ah.JOINTS}
+    assert [ln.get("target") for ln in links["hip"]] == [*ah.TARGET_FEATURES[:2], None, None]
+    assert [ln.get("target") for ln in links["ankle"]] == [None, ah.TARGET_FEATURES[2], None, None]
