@@ -365,6 +365,31 @@ def test_angles_only_variant_is_in_the_preset():
         assert variant.provider == spec.algorithm(f"TLHAQ(λ) {joint}").provider
 
 
+def test_the_standard_trace_variants_stand_beside_the_unstable_learner():
+    """lambda-sweep's TLHAQ(λ=0.9) (Eq. 3 read literally) grows without bound at an end
+    stop; beside it, labelled sensitivity rows change one trace rule each, then all three
+    (Watkins' Q(λ)), everything else equal, and each is compared with TLHAQL."""
+    spec = get_preset("lambda-sweep")
+    literal = spec.algorithm("TLHAQ(λ=0.9)")
+    rules = ("trace_decay", "traces", "cut")
+    assert [literal.params[k] for k in rules] == ["lambda", "accumulating", "naive"]
+    changed = {
+        "TLHAQ(λ=0.9) γλ decay (ours)": {"trace_decay": "gamma_lambda"},
+        "TLHAQ(λ=0.9) replacing traces (ours)": {"traces": "replacing"},
+        "TLHAQ(λ=0.9) Watkins cut (ours)": {"cut": "watkins"},
+        "TLHAQ(λ=0.9) Watkins Q(λ) (ours)": {
+            "trace_decay": "gamma_lambda",
+            "traces": "replacing",
+            "cut": "watkins",
+        },
+    }
+    for name, change in changed.items():
+        variant = spec.algorithm(name)
+        assert variant.role == "variant" and variant.provider == literal.provider, name
+        assert variant.params == {**literal.params, **change}, name
+        assert (name, "TLHAQL") in spec.comparisons
+
+
 def test_sources_computed_in_worker_processes_equal_those_computed_here(tmp_path, monkeypatch):
     """With workers, the providers of sources >= 1 run in a pool (a provider another process
     can find: here a module:function); tables and results equal the serial run's."""
