@@ -959,6 +959,36 @@ def test_hostile_spec_strings_are_escaped_in_every_renderer(tmp_path):
     assert any((tmp_path / "out" / "figures").glob("grid-sec_curves.png"))
 
 
+def test_every_string_of_a_summary_record_is_escaped_in_summary_md():
+    """summary.md is also rendered from a stored summary.json (the README's section): each
+    of its strings (title, notes, algorithm names, the gains' baseline) is shown as text."""
+    from tlharl.report.summary import render_summary
+
+    hostile = "<img src=x onerror=alert(3)> [x](javascript:1) \x1b[31m"
+    gain = {"algorithm": hostile, "baseline": hostile, "per_source": [1.0], "mean": 1.0}
+    gain.update(low=0.0, high=2.0, pooled=1.0, pooled_low=0.0, pooled_high=2.0)
+    record = {
+        "experiments": [
+            {
+                "title": hostile,
+                "name": "x",
+                "metric": "steps",
+                "direction": "lower",
+                "episodes": 3,
+                "check_first": [hostile],
+                "rows": [
+                    {"algorithm": hostile, "role": "main", "sessions": 2}
+                    | {"first_10pct": 1.0, "last_10pct": 1.0, "episode_1": 1.0}
+                ],
+                "gains": [gain],
+            }
+        ]
+    }
+    md = render_summary(record)
+    assert md.count("&lt;img src=x") == 5
+    assert "<img" not in md and "](javascript" not in md and "\x1b" not in md
+
+
 def test_a_lone_surrogate_in_a_stored_spec_is_refused_in_one_line(received, tmp_path):
     path = received / "grid-sec" / "spec.json"
     path.write_text(path.read_text().replace('"title": "TITLE"', '"title": "\\udcff"'))

@@ -279,7 +279,7 @@ def render_summary(summary: Mapping[str, Any]) -> str:
         lines.append("")
         if e.get("gains"):
             lines += [
-                f"Run-level gain over {e['gains'][0]['baseline']} ({e['metric']} per "
+                f"Run-level gain over {md_text(e['gains'][0]['baseline'])} ({e['metric']} per "
                 "episode, positive = better; 95 % intervals: Student's t over the "
                 "sources, Welch's over the pooled sessions):",
                 "",
