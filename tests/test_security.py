@@ -1076,3 +1076,9 @@ def test_every_statement_of_the_security_page_names_a_test_that_exists():
     statements = re.findall(r"^- \*\*", page, re.M)
     bullets = page.split("\n- **")[1:]
     assert len(bullets) == len(statements) and all("(`test_" in b for b in bullets)
+    # the four parts issue 24 asks for, and the README's link to the page
+    for heading in ("Running a spec runs code", "Safe to open from others", "What tlharl never"):
+        assert f"\n## {heading}" in page
+    assert "\n## Reporting a problem" in page and "Report a vulnerability" in " ".join(page.split())
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert "](docs/security.md)" in readme
