@@ -10,6 +10,7 @@ depends on nothing but its task, so all three give identical results.
 from __future__ import annotations
 
 import contextlib
+import itertools
 import os
 import shutil
 import signal
@@ -120,19 +121,27 @@ def _processes(tasks: Sequence[UnitTask], workers: int, address: str | None) -> 
 _TRACKER_QUIET = "ignore:resource_tracker:UserWarning"
 
 
+#: Items in flight per worker (:class:`PoolMap`, the ``ray`` backend): enough to keep every
+#: worker busy while this process writes the results, few enough that a plan of a million
+#: units never exists as a million tasks or futures at once.
+WINDOW_PER_WORKER = 4
+
+
 class PoolMap:
     """``fn`` over ``items`` in a pool of ``workers`` processes, started at once.
 
     The one pool set-up of the ``processes`` backend (its units) and of the
     runner's heuristic providers: forkserver (tlharl's engine preloaded) or
     spawn, Ctrl-C left to the parent, workers that exit when the parent is gone.
-    Iterating yields ``(index, fn(item))`` as results come in (a worker's
-    exception is raised there); :meth:`close` waits for a pool that finished and
-    otherwise drops queued items and stops the running ones. ``fn`` must be a
-    module-level function and the items picklable.
+    At most ``window`` items (default ``4 × workers``) are in flight: the items
+    are drawn from ``items`` in order, the first window when the pool starts and
+    one more as each result comes in. Iterating yields ``(index, fn(item))`` as
+    results come in (a worker's exception is raised there); :meth:`close` waits
+    for a pool that finished and otherwise drops queued items and stops the
+    running ones. ``fn`` must be a module-level function and the items picklable.
     """
 
-    def __init__(self, fn, items: Sequence, workers: int) -> None:
+    def __init__(self, fn, items: Sequence, workers: int, window: int | None = None) -> None:
         import multiprocessing as mp
 
         # A worker killed mid-unit leaves its queue's semaphores to multiprocessing's resource
@@ -155,12 +164,20 @@ class PoolMap:
         from multiprocessing import resource_tracker
 
         self._clean = False
+        self._fn = fn
+        self._window = max(1, WINDOW_PER_WORKER * workers if window is None else window)
+        self._items = enumerate(iter(items))
+        self._futures: dict = {}
         with _safe_path() as safe_path:  # every process started here: no working folder first
             resource_tracker.ensure_running()
             self._start(fn, items, workers, ctx, safe_path)
 
     def _start(self, fn, items: Sequence, workers: int, ctx, safe_path: str | None) -> None:
-        """Start the pool and submit every item (:meth:`__init__`)."""
+        """Start the pool and submit the first window of items (:meth:`__init__`).
+
+        All the pool's workers start here, inside the block below: the first window holds
+        at least ``max_workers`` items, and the pool starts a worker per item submitted
+        until it has them all (the later submissions, in :meth:`__iter__`, start none)."""
         from concurrent.futures import ProcessPoolExecutor
 
         try:
@@ -172,13 +189,13 @@ class PoolMap:
                 blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
                 try:
                     self._pool = ProcessPoolExecutor(
-                        max_workers=max(1, min(workers, len(items))),
+                        max_workers=max(1, min(workers, self._window, len(items))),
                         mp_context=ctx,
                         initializer=_worker_init,
                         initargs=(os.getpid(), safe_path),
                     )
                     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})  # kept, whatever ran
-                    self._futures = {self._pool.submit(fn, item): i for i, item in enumerate(items)}
+                    self._submit(self._window)
                 finally:
                     signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         except BaseException:  # Ctrl-C while the pool started, or a failure: stop what started
@@ -186,14 +203,21 @@ class PoolMap:
                 self.close()
             raise
 
+    def _submit(self, n: int) -> None:
+        """Submit the next ``n`` items (fewer when ``items`` runs out)."""
+        for i, item in itertools.islice(self._items, n):
+            self._futures[self._pool.submit(self._fn, item)] = i
+
     def __iter__(self) -> Iterator[tuple[int, object]]:
         from concurrent.futures import FIRST_COMPLETED, wait
 
-        pending = set(self._futures)
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+        while self._futures:
+            done, _ = wait(self._futures, return_when=FIRST_COMPLETED)
             for fut in done:
-                yield self._futures[fut], fut.result()
+                index = self._futures.pop(fut)
+                result = fut.result()  # a worker's exception: raised before more are sent
+                self._submit(1)  # the window stays full while the result is written
+                yield index, result
         self._clean = True
 
     def close(self) -> None:
@@ -243,12 +267,17 @@ def _ray(tasks: Sequence[UnitTask], workers: int, address: str | None) -> Iterat
                 _ray_init(ray, workers, address)
             stack.callback(ray.shutdown)
         remote = ray.remote(num_cpus=1, max_retries=0)(_ray_unit)
-        refs = [remote.remote(t, here) for t in tasks]
+        queued = iter(tasks)  # at most the window in flight, as PoolMap, on every CPU there
+        cpus = int(ray.cluster_resources().get("CPU", workers))
+        window = WINDOW_PER_WORKER * max(workers, cpus)
+        refs = [remote.remote(t, here) for t in itertools.islice(queued, window)]
         try:
             while refs:
                 done, refs = ray.wait(refs, num_returns=1)
                 for ref in done:
-                    yield _ray_result(ray, ref)
+                    result = _ray_result(ray, ref)
+                    refs.extend(remote.remote(t, here) for t in itertools.islice(queued, 1))
+                    yield result
         finally:
             for ref in refs:
                 ray.cancel(ref, force=True)

@@ -21,12 +21,14 @@ run's.
 
 from __future__ import annotations
 
+import operator
 import sys
 import time
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 import gymnasium as gym
 import numpy as np
@@ -400,37 +402,87 @@ def _transfer_inputs(algorithm: Any, prior: Any, n_actions: int) -> dict[str, An
     return out
 
 
-def unit_tasks(
-    spec: ExperimentSpec, inputs: dict[tuple[int, int], dict[str, Any]]
-) -> list[UnitTask]:
-    """Every unit of ``spec``, session-major (so a partial run covers all algorithms).
+class UnitPlan(Sequence[UnitTask]):
+    """Every unit of an experiment, session-major, each task built when it is asked for.
+
+    Item ``i`` is session ``i // A`` of algorithm ``i % A`` (``A`` algorithms), so
+    a partial run covers all algorithms. Nothing per unit is kept: a plan of a
+    million units costs what one task does, and the backends draw the tasks as
+    they submit them (:mod:`.backends`).
+    """
+
+    def __init__(
+        self,
+        spec: ExperimentSpec,
+        inputs: dict[tuple[int, int], dict[str, Any]],
+        libraries: dict[int, dict[str, Any]],
+    ) -> None:
+        self.spec, self._inputs, self._libraries = spec, inputs, libraries
+        self._n = len(spec.algorithms)
+
+    def __len__(self) -> int:
+        return self._n * self.spec.sessions
+
+    def where(self, index: int) -> tuple[int, int]:
+        """(algorithm index, session) of item ``index`` (no task built)."""
+        session, a = divmod(index, self._n)
+        return a, session
+
+    @overload
+    def __getitem__(self, index: int) -> UnitTask: ...
+    @overload
+    def __getitem__(self, index: slice) -> list[UnitTask]: ...
+    def __getitem__(self, index: int | slice) -> UnitTask | list[UnitTask]:
+        if isinstance(index, slice):
+            return [self[i] for i in range(len(self))[index]]
+        index = operator.index(index)
+        if index < 0:
+            index += len(self)
+        if not 0 <= index < len(self):
+            raise IndexError(f"unit {index} of a plan of {len(self)}")
+        a, session = self.where(index)
+        spec, algorithm = self.spec, self.spec.algorithms[a]
+        source = max(0, algorithm.source_of(session))
+        given = self._libraries[a] if a in self._libraries else self._inputs.get((a, source), {})
+        return UnitTask(
+            algorithm_index=a,
+            session=session,
+            seed=session_seed(spec.seed, session),
+            episodes=spec.episodes,
+            env_id=spec.env.id,
+            env_options=dict(spec.env.options),
+            algo=algorithm.algo,
+            params=dict(algorithm.params),
+            folder=None if spec.folder is None else str(spec.folder),
+            **given,
+        )
+
+
+class _Todo(Sequence[UnitTask]):
+    """The items ``indices`` of a :class:`UnitPlan`, in that order, built on demand."""
+
+    def __init__(self, plan: Sequence[UnitTask], indices: np.ndarray) -> None:
+        self._plan, self._indices = plan, indices
+
+    def __len__(self) -> int:
+        return len(self._indices)
+
+    def __getitem__(self, index):  # type: ignore[override]
+        if isinstance(index, slice):
+            return [self._plan[int(i)] for i in self._indices[index]]
+        return self._plan[int(self._indices[index])]
+
+
+def unit_tasks(spec: ExperimentSpec, inputs: dict[tuple[int, int], dict[str, Any]]) -> UnitPlan:
+    """Every unit of ``spec``, session-major (so a partial run covers all algorithms), as a
+    lazy :class:`UnitPlan` (each task is built when it is drawn).
 
     ``inputs`` holds each (algorithm index, case-base source)'s session inputs
     (:func:`_transfers`); session ``i`` of an algorithm with ``sources = K`` uses
     source ``i mod K``.
     """
-    tasks = []
     libraries = {a: _library(spec, a, inputs) for a, al in enumerate(spec.algorithms) if al.library}
-    for session in range(spec.sessions):
-        seed = session_seed(spec.seed, session)
-        for a, algorithm in enumerate(spec.algorithms):
-            source = max(0, algorithm.source_of(session))
-            given = libraries[a] if a in libraries else inputs.get((a, source), {})
-            tasks.append(
-                UnitTask(
-                    algorithm_index=a,
-                    session=session,
-                    seed=seed,
-                    episodes=spec.episodes,
-                    env_id=spec.env.id,
-                    env_options=dict(spec.env.options),
-                    algo=algorithm.algo,
-                    params=dict(algorithm.params),
-                    folder=None if spec.folder is None else str(spec.folder),
-                    **given,
-                )
-            )
-    return tasks
+    return UnitPlan(spec, inputs, libraries)
 
 
 def _library(
@@ -528,13 +580,17 @@ class _Run:
         self.caught: dict[str, dict[int, tuple[str, ...]]] = {}
 
     def units(
-        self, store: ResultStore, tasks: list[UnitTask], address: str | None, progress: bool
+        self, store: ResultStore, plan: UnitPlan, address: str | None, progress: bool
     ) -> Path:
-        """Compute the units not yet stored, record the run, merge; the results file."""
-        todo = [t for t in tasks if not store.unit_done(t.algorithm_index, t.session)]
-        self.total, self.resumed = len(tasks), len(tasks) - len(todo)
+        """Compute the units not yet stored, record the run, merge; the results file.
+
+        Only the plan's indices are kept (the units still to compute); the backends
+        build each task as they submit it."""
+        left = (i for i in range(len(plan)) if not store.unit_done(*plan.where(i)))
+        todo = _Todo(plan, np.fromiter(left, dtype=np.int64))
+        self.total, self.resumed = len(plan), len(plan) - len(todo)
         if self.backend != "serial":  # compile once here, not once per worker
-            warm_loops(todo)
+            warm_loops(_first_of_each(todo, len(self.spec.algorithms)))
         bar = _progress_bar(self.spec, self.total, self.resumed, progress)
         try:
             for a, s, seed, metrics, messages in run_units(
@@ -574,6 +630,18 @@ class _Run:
                 },
             }
         )
+
+
+def _first_of_each(todo: Sequence[UnitTask], algorithms: int) -> list[UnitTask]:
+    """The first task of each algorithm in ``todo``: every kind of unit
+    :func:`~tlharl.experiments.units.warm_loops` compiles (a unit's loop depends on its
+    algorithm's learner, env and kind of transfer inputs, the same for all its sessions)."""
+    first: dict[int, UnitTask] = {}
+    for task in todo:
+        first.setdefault(task.algorithm_index, task)
+        if len(first) == algorithms:
+            break
+    return list(first.values())
 
 
 def _as_fault(spec: ExperimentSpec, exc: BaseException) -> BaseException:
