@@ -312,6 +312,23 @@ def test_stray_temporaries_are_removed_and_damaged_units_recomputed(serial_run, 
     pd.testing.assert_frame_equal(read_results(folder), serial_run[2])
 
 
+def test_a_resume_on_processes_computes_exactly_the_missing_units(serial_run, tmp_path):
+    folder = tmp_path / "gaps"
+    run_experiment(_spec(), folder, backend="serial", progress=False)
+    units = sorted((folder / UNITS_DIR).glob("*.parquet"))
+    # every algorithm's first session and one later unit: the plan's indices 0, 1, 2 and 4
+    gone = {u.name for u in units if u.name.endswith("-s00000.parquet")} | {units[4].name}
+    kept = {u.name: u.stat().st_mtime_ns for u in units if u.name not in gone}
+    for u in units:
+        if u.name in gone:
+            u.unlink()
+    summary = run_experiment(_spec(), folder, backend="processes", workers=2, progress=False)
+    assert (summary.units_total, summary.units_computed, summary.units_resumed) == (9, 4, 5)
+    assert {u.name: u.stat().st_mtime_ns for u in units if u.name in kept} == kept
+    assert all(u.is_file() for u in units)
+    pd.testing.assert_frame_equal(read_results(folder), serial_run[2])
+
+
 def test_a_folder_of_a_different_spec_is_refused_and_left_untouched(serial_run):
     folder = serial_run[0]
     before = _snapshot(folder)

@@ -878,6 +878,65 @@ def test_a_plan_beyond_memory_is_refused_before_anything_runs(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+def test_a_plan_of_many_sessions_costs_what_one_task_does():
+    """Units are generated lazily: the plan of 40 000 units builds one task when asked."""
+    import tracemalloc
+
+    from tlharl.experiments.runner import unit_tasks
+    from tlharl.experiments.spec import loads_spec
+
+    spec = loads_spec(SPEC.replace("sessions = 2", "sessions = 20000"), source="sec")
+    inputs = {(1, 0): {"suggested": np.zeros(9, dtype=np.int64)}}
+    tracemalloc.start()
+    try:
+        plan = unit_tasks(spec, inputs)
+        last = plan[len(plan) - 1]
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert len(plan) == 40000 and (last.algorithm_index, last.session) == (1, 19999)
+    assert last.suggested is not None and plan[0].suggested is None
+    assert peak < 256 * 1024  # every task at once took tens of MB
+
+
+class _Counted:
+    """The integers 0 … n−1 as a sequence, counting how many were drawn."""
+
+    def __init__(self, n: int) -> None:
+        self.n, self.drawn = n, 0
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __iter__(self):
+        for i in range(self.n):
+            self.drawn = i + 1
+            yield i
+
+
+@pytest.mark.parametrize(("workers", "window"), [(2, 3), (1, None)])
+def test_the_pool_keeps_at_most_its_window_in_flight(workers, window):
+    """A real pool over a module-level function: the first window is sent as it starts, then
+    one item per result that comes in, never more."""
+    import operator
+
+    from tlharl.experiments.backends import WINDOW_PER_WORKER, PoolMap
+
+    items = _Counted(23)
+    pool = PoolMap(operator.neg, items, workers, window=window)
+    size = WINDOW_PER_WORKER * workers if window is None else window
+    try:
+        assert items.drawn == size
+        seen = []
+        for k, (i, result) in enumerate(pool, start=1):
+            assert result == -i
+            assert items.drawn == min(23, size + k)
+            seen.append(i)
+    finally:
+        pool.close()
+    assert sorted(seen) == list(range(23))
+
+
 @pytest.mark.parametrize(
     ("extra", "expected"),
     [

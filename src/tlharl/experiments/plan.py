@@ -1,9 +1,12 @@
 """A run's plan — units × episodes × bytes — checked against memory and disk before it starts.
 
 An experiment of ``A`` algorithms, ``S`` sessions and ``E`` episodes has ``A·S``
-units and ``A·S·E`` result rows. The runner keeps one task per unit, each unit
-writes its rows to a Parquet file, and the merge holds every row in memory
-(the merged table, its serialised file, and the report's DataFrame later):
+units and ``A·S·E`` result rows. The runner keeps only the index of each unit
+still to compute (its task is built as it is sent to a worker, at most
+``4 × workers`` at a time: :class:`~tlharl.experiments.runner.UnitPlan`,
+:class:`~tlharl.experiments.backends.PoolMap`), each unit writes its rows to a
+Parquet file, and the merge holds every row in memory (the merged table, its
+serialised file, and the report's DataFrame later):
 this module refuses, in one line and before anything is written, a plan whose
 rows would not fit in ``$TLHARL_MEMORY_LIMIT`` (else the available memory)
 or on the output folder's disk. The byte counts are upper bounds from the
@@ -23,8 +26,9 @@ from tlharl.learn.metrics import ALGO_METRICS, METRICS, OPTIONAL_METRICS
 #: Bytes one result row takes uncompressed: algorithm name (offset + up to 56 bytes),
 #: session, episode and source (int64), and every metric, optional ones included (8 bytes).
 ROW_BYTES = 64 + 8 * 3 + 8 * (len(METRICS) + len(OPTIONAL_METRICS) + len(ALGO_METRICS))
-#: Bytes the runner keeps per unit before it runs (its task: parameters, ids, options).
-UNIT_BYTES = 4096
+#: Bytes the runner keeps per unit before it runs: its index in the plan (int64). The tasks
+#: themselves are built as they are sent (a bounded window of them, whatever the plan's size).
+UNIT_BYTES = 8
 #: Copies of every row in memory at the merge's peak (table, serialised file, DataFrame).
 MERGE_COPIES = 3
 
