@@ -223,6 +223,34 @@ def test_resume_refuses_a_heuristic_made_with_another_provider_seed(tmp_path, ca
     assert "provider seed" in _main_one_line(args, capsys)
 
 
+@pytest.mark.parametrize("damage", ["fifo", "no seed"])
+def test_resume_refuses_a_heuristic_whose_provenance_cannot_be_read(tmp_path, capsys, damage):
+    """A provenance record replaced by a FIFO, or stripped of its seed, is named as such
+    (it read "made with provider seed None")."""
+    import json
+    import os
+
+    from tlharl.cli import main
+
+    spec_file = tmp_path / "grid.toml"
+    spec_file.write_text(SPEC, encoding="utf-8")
+    out = tmp_path / "out"
+    args = ["reproduce", str(spec_file), "--out", str(out), "--backend", "serial", "--no-progress"]
+    assert main(args) == 0
+    capsys.readouterr()
+    table = next((out / "grid-cli" / "heuristics").glob("*.npy"))
+    record = table.with_suffix(".json")
+    if damage == "fifo":
+        record.unlink()
+        os.mkfifo(record)
+    else:
+        data = json.loads(record.read_text())
+        del data["seed"]
+        record.write_text(json.dumps(data))
+    line = _main_one_line(args, capsys)
+    assert "no readable provenance record" in line and "None" not in line
+
+
 def test_plot_of_results_off_the_spec_grid_draws_nothing(tmp_path, capsys):
     import pyarrow as pa
     import pyarrow.parquet as pq

@@ -52,6 +52,7 @@ from tlharl.experiments.provider_registry import (
     get_provider,
     resolvable_elsewhere,
 )
+from tlharl.experiments.results.layout import HEURISTICS_DIR
 from tlharl.experiments.results.ledger import Ledger
 from tlharl.experiments.results.write import ResultStore
 from tlharl.experiments.spec import ExperimentSpec
@@ -346,7 +347,15 @@ def _stored_prior(
     seed = provider_seed(spec, source)
     table = store.load_transfer(key, n_states)
     values = store.load_values(key, n_states, n_actions) if table is not None else None
-    stored_seed = store.transfer_provenance(key).get("seed") if table is not None else None
+    provenance = store.transfer_provenance(key) if table is not None else {}
+    stored_seed = provenance.get("seed")
+    if table is not None and "seed" not in provenance:
+        raise SpecError(
+            f"experiment {spec.name!r}: the stored heuristic of {algorithm.name!r} has no "
+            f"readable provenance record ({HEURISTICS_DIR}/{key}.json: missing, not a regular "
+            "file, or without its seed), so resuming cannot check how it was made. Use "
+            "--fresh or another --out folder"
+        )
     if table is not None and stored_seed != seed:
         raise SpecError(
             f"experiment {spec.name!r}: the stored heuristic of {algorithm.name!r} was made "
