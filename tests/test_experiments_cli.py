@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 import pytest
 
@@ -205,9 +206,8 @@ def test_damaged_folders_give_one_line_errors(tmp_path, capsys):
     )
 
 
-def test_resume_refuses_a_heuristic_made_with_another_provider_seed(tmp_path, capsys):
-    import json
-
+def _finished_grid_run(tmp_path, capsys) -> tuple[list[str], Path]:
+    """The command line of a finished serial run of SPEC, and its output folder."""
     from tlharl.cli import main
 
     spec_file = tmp_path / "grid.toml"
@@ -216,6 +216,13 @@ def test_resume_refuses_a_heuristic_made_with_another_provider_seed(tmp_path, ca
     args = ["reproduce", str(spec_file), "--out", str(out), "--backend", "serial", "--no-progress"]
     assert main(args) == 0
     capsys.readouterr()
+    return args, out
+
+
+def test_resume_refuses_a_heuristic_made_with_another_provider_seed(tmp_path, capsys):
+    import json
+
+    args, out = _finished_grid_run(tmp_path, capsys)
     record = next((out / "grid-cli" / "heuristics").glob("*.json"))
     data = json.loads(record.read_text())
     data["seed"] = data["seed"] + 1  # as made by a tlharl that seeded providers differently
@@ -230,14 +237,7 @@ def test_resume_refuses_a_heuristic_whose_provenance_cannot_be_read(tmp_path, ca
     import json
     import os
 
-    from tlharl.cli import main
-
-    spec_file = tmp_path / "grid.toml"
-    spec_file.write_text(SPEC, encoding="utf-8")
-    out = tmp_path / "out"
-    args = ["reproduce", str(spec_file), "--out", str(out), "--backend", "serial", "--no-progress"]
-    assert main(args) == 0
-    capsys.readouterr()
+    args, out = _finished_grid_run(tmp_path, capsys)
     table = next((out / "grid-cli" / "heuristics").glob("*.npy"))
     record = table.with_suffix(".json")
     if damage == "fifo":
