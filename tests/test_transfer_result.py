@@ -23,6 +23,8 @@ def test_shapes_and_ranges_are_checked():
         Transfer(np.zeros(2, dtype=np.int64), similarity=np.array([-0.1, 0.5]))
     with pytest.raises(ConfigError, match="similarity"):
         Transfer(np.zeros(2, dtype=np.int64), similarity=np.array([0.5]))
+    with pytest.raises(ConfigError, match="similarity must be 2 numbers"):  # one too many
+        Transfer(np.zeros(2, dtype=np.int64), similarity=np.array([0.5, 0.5, 0.5]))
     with pytest.raises(ConfigError, match="with 2 rows"):
         Transfer(np.zeros(2, dtype=np.int64), q=np.zeros((3, 2)))
     with pytest.raises(ConfigError, match="finite-or-NaN"):
