@@ -153,8 +153,17 @@ def test_robustness_counts_the_case_bases_either_way(tmp_path):
     md = files.markdown.read_text(encoding="utf-8")
     assert "### Robustness over case bases" in md and "robust_case-bases.png" in md
     assert md.startswith("# tlharl: reproduction of Bianchi et al. 2017")  # a paper claim
-    # aggregates are stratified by case base
+    # aggregates are stratified by case base, and what that interval leaves out is said
     assert "strata: the case base each session used" in md
+    note = sections.conditional_bootstrap_note(exp)
+    assert note.startswith(" Where sessions use several case bases (4 for TLHAQ)")
+    assert md.count("leaves out the spread between them") == 2  # session means, aggregates
+    one_source = report.ExperimentReport(
+        name="one",
+        results=_frame({"TLHAQ": tl, "Q": base}, {"TLHAQ": np.zeros(20, dtype=np.int64)}),
+        metric="steps",
+    )
+    assert sections.conditional_bootstrap_note(one_source) == ""
 
 
 @pytest.mark.parametrize("direction", ["lower", "higher"])

@@ -308,7 +308,7 @@ def evidence_blocks(
             "(positive: A better), a 95 % Welch interval and p-value, a 95 % stratified "
             f"percentile bootstrap ({run_level.N_BOOT:,} resamples within each algorithm and "
             "case base, seeded by the base seed), Cohen's d on the pooled SD with its "
-            "noncentral-t interval. " + seeds,
+            "noncentral-t interval." + conditional_bootstrap_note(exp) + " " + seeds,
         ),
         ("table", run_header, run_rows),
     ]
@@ -414,7 +414,7 @@ def aggregate_blocks(exp: ExperimentReport, seed: int = 0) -> list[Block]:
             "its mean over the last 10 % of episodes; the interquartile mean (IQM) is the "
             "mean of the middle 50 % of sessions. Brackets: 95 % stratified-bootstrap "
             f"intervals (1,000 resamples; strata: {by}). Ranked by the IQM of the AUC, "
-            f"best ({exp.direction} {exp.metric}) first.",
+            f"best ({exp.direction} {exp.metric}) first." + conditional_bootstrap_note(exp),
         ),
         (
             "table",
@@ -434,6 +434,22 @@ def _session_strata(exp: ExperimentReport) -> dict[str, np.ndarray]:
         if src.notna().all():
             out[str(name)] = src.to_numpy()
     return out
+
+
+def conditional_bootstrap_note(exp: ExperimentReport) -> str:
+    """What a stratified bootstrap over several case bases does and does not cover (``""``
+    when no algorithm's sessions use more than one case base)."""
+    several = {name: len(np.unique(s)) for name, s in _session_strata(exp).items()}
+    several = {name: k for name, k in several.items() if k > 1}
+    if not several:
+        return ""
+    which = ", ".join(f"{k} for {name}" for name, k in several.items())
+    return (
+        f" Where sessions use several case bases ({which}), the bootstrap resamples "
+        "sessions within each one: its interval holds those case bases fixed and leaves "
+        "out the spread between them, which Welch's interval over the pooled sessions "
+        "includes; it says nothing of another draw of case bases."
+    )
 
 
 # ---------------------------------------------------------------- heuristics
