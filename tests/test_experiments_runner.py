@@ -558,3 +558,20 @@ provider_options = { episodes = "many" }
     fixed = loads_spec(text.replace('"many"', "5"), "badprov.toml")
     summary = run_experiment(fixed, out, backend="serial", progress=False)
     assert summary.units_computed == 4
+
+
+def test_a_resume_lists_the_units_folder_once_and_still_checks_what_it_finds(serial_run, tmp_path):
+    """unit_done with the folder's listing: a unit absent from it is not done (no file is
+    asked for), one present is checked as before (a damaged file is not done)."""
+    from tlharl.experiments.results.write import ResultStore
+
+    folder = tmp_path / "listed"
+    run_experiment(_spec(), folder, backend="serial", progress=False)
+    store = ResultStore(folder, _spec())
+    names = store.unit_names()
+    assert names == {p.name for p in (folder / UNITS_DIR).iterdir()} and len(names) == 9
+    assert store.unit_done(0, 0, names) and store.unit_done(0, 0)
+    assert not store.unit_done(0, 0, frozenset())  # not listed: not done, whatever is there
+    store.unit_path(0, 1).write_bytes(b"not parquet")
+    assert not store.unit_done(0, 1, store.unit_names())
+    assert ResultStore(tmp_path / "nowhere", _spec()).unit_names() == frozenset()

@@ -595,7 +595,8 @@ class _Run:
 
         Only the plan's indices are kept (the units still to compute); the backends
         build each task as they submit it."""
-        left = (i for i in range(len(plan)) if not store.unit_done(*plan.where(i)))
+        present = store.unit_names()  # listed once: a resume of many units asks no file
+        left = (i for i in range(len(plan)) if not store.unit_done(*plan.where(i), present))
         todo = _Todo(plan, np.fromiter(left, dtype=np.int64))
         self.total, self.resumed = len(plan), len(plan) - len(todo)
         if self.backend != "serial":  # compile once here, not once per worker

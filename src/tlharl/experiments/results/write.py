@@ -17,7 +17,7 @@ import os
 import re
 import stat
 import sys
-from collections.abc import Iterator, Mapping
+from collections.abc import Container, Iterator, Mapping
 from contextlib import ExitStack, contextmanager, suppress
 from pathlib import Path
 from typing import Any
@@ -434,9 +434,25 @@ class ResultStore:
         name = self.spec.algorithms[algorithm_index].name
         return self.units_dir / f"{algorithm_index:02d}-{_slug(name)}-s{session:05d}.parquet"
 
-    def unit_done(self, algorithm_index: int, session: int) -> bool:
-        """Whether the unit's file exists, is readable and belongs to this spec."""
+    def unit_names(self) -> frozenset[str]:
+        """The names in the units folder, listed once (links and FIFOs included, so that
+        :meth:`unit_done` still refuses them); empty when the folder does not exist yet."""
+        try:
+            with os.scandir(self.units_dir) as entries:
+                return frozenset(entry.name for entry in entries)
+        except FileNotFoundError:
+            return frozenset()
+
+    def unit_done(
+        self, algorithm_index: int, session: int, present: Container[str] | None = None
+    ) -> bool:
+        """Whether the unit's file exists, is readable and belongs to this spec.
+
+        ``present``: the units folder's names (:meth:`unit_names`), so that a resume of
+        many units lists the folder once instead of asking for each file."""
         path = self.unit_path(algorithm_index, session)
+        if present is not None and path.name not in present:
+            return False
         if not path.exists() and not path.is_symlink():
             return False
         check_inside(path, self.directory)  # a planted link or FIFO: refused in one line
