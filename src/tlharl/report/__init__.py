@@ -156,7 +156,7 @@ def evaluate_claims(exp: ExperimentReport) -> list[ClaimResult]:
     share seeds), each qualified when it uses unstable sessions."""
     from tlharl.report.sections import shared_seeds
 
-    stab = stability.session_stability(exp.results)
+    stab = exp.session_stability
     return [
         replace(
             evaluate_claim(

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +28,7 @@ from tlharl.experiments.results.read import (
     stored_runtime,
     stored_seeds,
 )
+from tlharl.report import stability
 from tlharl.report.diagnostics import HeuristicDiagnostics, load_diagnostics
 from tlharl.validate import choice
 
@@ -114,6 +116,27 @@ class ExperimentReport:
             return False
         s = self.results["source"]
         return int(s[s.notna() & (s >= 0)].nunique()) >= 2
+
+    @cached_property
+    def session_stability(self) -> dict[str, stability.Stability]:
+        """Every algorithm's session verdicts (:func:`.stability.session_stability`),
+        computed once: the summary, the claims and each table read them."""
+        return stability.session_stability(self.results)
+
+    @cached_property
+    def session_strata(self) -> dict[str, np.ndarray]:
+        """Algorithm -> the case base each of its sessions used (in session order), for the
+        algorithms whose sessions all record one; empty without several case bases. The
+        strata of the stratified bootstraps, computed once."""
+        if not self.sources:
+            return {}
+        out = {}
+        first = self.results[self.results["episode"] == self.results["episode"].min()]
+        for name, rows in first.groupby("algorithm", sort=False):
+            src = rows.sort_values("session")["source"]
+            if src.notna().all():
+                out[str(name)] = src.to_numpy()
+        return out
 
     def resolved_claims(self) -> list[Claim]:
         return [c.resolved(self.metric, self.direction, self.name) for c in self.claims]

@@ -80,7 +80,7 @@ def comparison_evidence(exp: ExperimentReport) -> list[evidence.ComparisonEviden
     """The evidence of every comparison (:func:`evidence_pairs`): per episode, per block,
     and on session means over the run and over each claim's window."""
     curves = stats.to_arrays(exp.results, exp.metric)
-    strata = _session_strata(exp)
+    strata = exp.session_strata
     out = []
     for a, b in evidence_pairs(exp):
         if curves[a].shape[0] < 2 or curves[b].shape[0] < 2:
@@ -118,7 +118,7 @@ def flags(exp: ExperimentReport) -> list[str]:
     """What to check before reading anything else: unstable or diverged sessions, the
     warnings the units raised during the run, and algorithms with no variance in the
     metric."""
-    stab = stability.session_stability(exp.results)
+    stab = exp.session_stability
     out = [s.sentence for s in stab.values() if s.flagged]
     for name, by in exp.run_warnings.items():
         first = min(by)
@@ -166,7 +166,7 @@ def summary_blocks(
     """ "Summary": what to check first (unstable sessions, no variance), then one generated
     sentence per comparison and the claims' verdicts, each qualified when it uses
     unstable sessions."""
-    stab = stability.session_stability(exp.results)
+    stab = exp.session_stability
     items = flags(exp)
     if not all(s.recorded for s in stab.values()):
         missing = [s.algorithm for s in stab.values() if not s.recorded]
@@ -239,7 +239,7 @@ def evidence_blocks(
         "d (per-episode SDs)",
         "detectable at 80 % power: d (≈ units)",
     ]
-    stab = stability.session_stability(exp.results)
+    stab = exp.session_stability
     rows = []
     for e in evs:
         per_dir = stats.expected_by_chance(e.n_episodes, e.alpha, e.sided, per_direction=True)
@@ -356,7 +356,7 @@ def metrics_blocks(exp: ExperimentReport) -> list[Block]:
             stats.to_arrays(extra[recorded.astype(bool)], share) if recorded.any() else {}
         )
     header = ["algorithm", "sessions", *columns, *(label for _, label in derived)]
-    stab = stability.session_stability(df)
+    stab = exp.session_stability
     rows = []
     for name, x0 in arrays[keys[0]].items():
         cells = [_algorithm_cell(exp, name, stab), str(x0.shape[0])]
@@ -383,9 +383,9 @@ def aggregate_blocks(exp: ExperimentReport, seed: int = 0) -> list[Block]:
     """rliable-style: IQM and mean of the sessions' areas under the curve, IQM of the final
     10 %, with stratified-bootstrap 95 % intervals (strata: the case bases)."""
     curves = stats.to_arrays(exp.results, exp.metric)
-    strata = _session_strata(exp)
+    strata = exp.session_strata
     rng = np.random.default_rng(seed)
-    stab = stability.session_stability(exp.results)
+    stab = exp.session_stability
     scored = []
     for name, x in curves.items():
         s = strata.get(name)
@@ -424,22 +424,10 @@ def aggregate_blocks(exp: ExperimentReport, seed: int = 0) -> list[Block]:
     ]
 
 
-def _session_strata(exp: ExperimentReport) -> dict[str, np.ndarray]:
-    if not exp.sources:
-        return {}
-    out = {}
-    first = exp.results[exp.results["episode"] == exp.results["episode"].min()]
-    for name, rows in first.groupby("algorithm", sort=False):
-        src = rows.sort_values("session")["source"]
-        if src.notna().all():
-            out[str(name)] = src.to_numpy()
-    return out
-
-
 def conditional_bootstrap_note(exp: ExperimentReport) -> str:
     """What a stratified bootstrap over several case bases does and does not cover (``""``
     when no algorithm's sessions use more than one case base)."""
-    several = {name: len(np.unique(s)) for name, s in _session_strata(exp).items()}
+    several = {name: len(np.unique(s)) for name, s in exp.session_strata.items()}
     several = {name: k for name, k in several.items() if k > 1}
     if not several:
         return ""
