@@ -835,34 +835,7 @@ def test_ctrl_c_after_the_last_write_is_never_death_by_the_signal(here):
     exit hook, and (where an interpreter shutdown would be) at module teardown — ends
     with the command's own exit code and nothing on stderr, never death by the signal."""
     spec = write_spec(here)
-    site = here / "site"
-    site.mkdir()
-    (site / "sitecustomize.py").write_text(PAUSES, encoding="utf-8")
-    marks = here / "marks"
-    marks.mkdir()
-    env = {
-        **os.environ,
-        "PYTHONPATH": f"{SRC}{os.pathsep}{site}",
-        "TLHARL_TEST_PAUSES": str(marks),
-    }
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "tlharl.cli", "reproduce", str(spec), "--out", "out", *RUN],
-        cwd=here,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    paused = []
-    deadline = time.monotonic() + 240
-    while proc.poll() is None and time.monotonic() < deadline:
-        for mark in list(marks.iterdir()):
-            paused.append(mark.name)
-            os.killpg(proc.pid, signal.SIGINT)
-            time.sleep(0.2)  # delivered, and handled by whatever handles it
-            mark.unlink()
-        time.sleep(0.01)
+    proc, paused = _paused_run(here, PAUSES, ["reproduce", str(spec), "--out", "out", *RUN])
     out, err = proc.communicate(timeout=60)
     assert "last-exit-hook" in paused
     assert (proc.returncode, err) == (0, ""), (proc.returncode, paused, err[-2000:])
