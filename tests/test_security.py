@@ -77,6 +77,19 @@ def _tlharl(
     )
 
 
+def _learn_with_suggestions(
+    folder: Path, suggestions: str | Path, save: str = "q.npz", **env: str
+) -> subprocess.CompletedProcess:
+    """``tlharl learn`` of HAQL on the lake for three episodes, fed ``suggestions``, run in
+    ``folder`` (``env``: extra environment variables)."""
+    return _tlharl(
+        *("learn", "tlharl/FrozenLake-v0", "--algo", "haql", "--suggestions", str(suggestions)),
+        *("--episodes", "3", "--save", save, "--no-progress"),
+        cwd=folder,
+        env=_env(folder, **env),
+    )
+
+
 def _one_line(proc: subprocess.CompletedProcess) -> str:
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, proc.stderr
@@ -637,21 +650,7 @@ def test_an_extra_npz_member_is_refused_from_its_declared_size(tmp_path):
     path = tmp_path / "suggest.npz"
     _npz_with_extra(path, 16, 256 * 2**20)  # 256 MiB of zeros, ~256 KB on disk
     assert path.stat().st_size < 2**20
-    proc = _tlharl(
-        "learn",
-        "tlharl/FrozenLake-v0",
-        "--algo",
-        "haql",
-        "--suggestions",
-        str(path),
-        "--episodes",
-        "3",
-        "--save",
-        "q.npz",
-        "--no-progress",
-        cwd=tmp_path,
-        env=_env(tmp_path, TLHARL_MEMORY_LIMIT="2G"),
-    )
+    proc = _learn_with_suggestions(tmp_path, path, TLHARL_MEMORY_LIMIT="2G")
     assert proc.returncode == 2
     line = _one_line(proc)
     assert "'padding.npy'" in line and "declares" in line
@@ -687,20 +686,7 @@ def test_a_member_of_the_expected_shape_with_a_wide_dtype_is_refused_before_infl
     path = tmp_path / "suggest.npz"
     _npz_member(path, "suggested.npy", "|V1048576", (16,), 16 * 2**20)
     assert path.stat().st_size < 2**20
-    proc = _tlharl(
-        "learn",
-        "tlharl/FrozenLake-v0",
-        "--algo",
-        "haql",
-        "--suggestions",
-        str(path),
-        "--episodes",
-        "3",
-        "--save",
-        "q.npz",
-        "--no-progress",
-        cwd=tmp_path,
-    )
+    proc = _learn_with_suggestions(tmp_path, path)
     assert proc.returncode == 2
     line = _one_line(proc)
     assert "'suggested.npy' has dtype |V1048576" in line and "no tlharl array" in line
@@ -1090,34 +1076,11 @@ def test_a_pickle_in_a_q_file_never_runs(tmp_path):
     for name, member in (("q.npz", "q"), ("suggest.npz", "suggested")):
         path = tmp_path / name
         np.savez(path, **{member: np.array([_Planted(marker)], dtype=object)}, allow_pickle=True)
-        args = (
-            [
-                "casebase",
-                "build",
-                name,
-                "--env",
-                "tlharl/FrozenLake-v0",
-                "--strategy",
-                "all",
-                "--out",
-                "cb.json",
-            ]
-            if member == "q"
-            else [
-                "learn",
-                "tlharl/FrozenLake-v0",
-                "--algo",
-                "haql",
-                "--suggestions",
-                name,
-                "--episodes",
-                "3",
-                "--save",
-                "out.npz",
-                "--no-progress",
-            ]
-        )
-        proc = _tlharl(*args, cwd=tmp_path, env=_env(tmp_path))
+        if member == "q":
+            build = ("casebase", "build", name, "--env", "tlharl/FrozenLake-v0")
+            proc = _tlharl(*build, "--strategy", "all", "--out", "cb.json", cwd=tmp_path)
+        else:
+            proc = _learn_with_suggestions(tmp_path, name, save="out.npz")
         assert proc.returncode == 2
         assert "unpickle" in _one_line(proc)
         assert not marker.exists()
