@@ -226,7 +226,7 @@ def _check_sessions_fit(args: argparse.Namespace, config: LearnerConfig, kernel,
     (:func:`tlharl.learn.memory.session_bytes`; ``$TLHARL_MEMORY_LIMIT``, else available)."""
     from tlharl.envs.resolve import discrete_sizes
     from tlharl.errors import MemoryLimitError
-    from tlharl.learn.memory import available_bytes, session_bytes
+    from tlharl.learn.memory import available_bytes, session_bytes, size_text
 
     n_states, n_actions = (
         (kernel.n_states, kernel.n_actions) if kernel is not None else discrete_sizes(env)
@@ -238,8 +238,8 @@ def _check_sessions_fit(args: argparse.Namespace, config: LearnerConfig, kernel,
     if limit is not None and need > limit:
         raise MemoryLimitError(
             f"--sessions {args.sessions} x --episodes {args.episodes}: the metrics of every "
-            f"session and episode need about {need / 2**30:.1f} GiB, more than the "
-            f"{limit / 2**30:.1f} GiB available (TLHARL_MEMORY_LIMIT); use fewer sessions "
+            f"session and episode need about {size_text(need)}, more than the "
+            f"{size_text(limit)} available (TLHARL_MEMORY_LIMIT); use fewer sessions "
             "or episodes"
         )
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from tlharl.errors import MemoryLimitError
 from tlharl.experiments.spec import ExperimentSpec
-from tlharl.learn.memory import available_bytes
+from tlharl.learn.memory import available_bytes, size_text
 from tlharl.learn.metrics import ALGO_METRICS, METRICS, OPTIONAL_METRICS
 
 #: Bytes one result row takes uncompressed: algorithm name (offset + up to 56 bytes),
@@ -38,10 +38,6 @@ def plan_bytes(spec: ExperimentSpec) -> tuple[int, int, int]:
     units = len(spec.algorithms) * spec.sessions
     rows = units * spec.episodes
     return units, units * UNIT_BYTES + MERGE_COPIES * rows * ROW_BYTES, 2 * rows * ROW_BYTES
-
-
-def _gib(n: float) -> str:
-    return f"{n / 2**30:.1f} GiB" if n >= 2**30 else f"{n / 2**20:.1f} MiB"
 
 
 def _free_disk(directory: Path) -> int | None:
@@ -70,14 +66,14 @@ def check_plan(spec: ExperimentSpec, directory: str | Path) -> None:
     limit = available_bytes()
     if limit is not None and memory > limit:
         raise MemoryLimitError(
-            f"{what} need about {_gib(memory)} of memory to plan and merge, "
-            f"more than the {_gib(limit)} available (TLHARL_MEMORY_LIMIT); "
+            f"{what} need about {size_text(memory)} of memory to plan and merge, "
+            f"more than the {size_text(limit)} available (TLHARL_MEMORY_LIMIT); "
             "use fewer sessions or episodes"
         )
     free = _free_disk(Path(directory))
     if free is not None and disk > free:
         raise MemoryLimitError(
-            f"{what} need up to {_gib(disk)} of disk, more than the "
-            f"{_gib(free)} free at {directory}; use fewer sessions or "
+            f"{what} need up to {size_text(disk)} of disk, more than the "
+            f"{size_text(free)} free at {directory}; use fewer sessions or "
             "episodes, or another --out"
         )

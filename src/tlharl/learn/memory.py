@@ -61,7 +61,8 @@ def available_bytes() -> int | None:
         return None
 
 
-def _gib(n: float) -> str:
+def size_text(n: float) -> str:
+    """A byte count for a message: GiB from one GiB up, else MiB ("1.5 GiB", "24.0 MiB")."""
     return f"{n / 2**30:.1f} GiB" if n >= 2**30 else f"{n / 2**20:.1f} MiB"
 
 
@@ -79,8 +80,8 @@ def check_memory(
     limit = available_bytes()
     if limit is not None and need > limit:
         raise MemoryLimitError(
-            f"{what}: {n_states:,} states x {n_actions} actions need {_gib(need)} "
+            f"{what}: {n_states:,} states x {n_actions} actions need {size_text(need)} "
             f"(Q table{', traces' if traces else ''}{', visit counts' if visits else ''}), "
-            f"more than the {_gib(limit)} available; use fewer bins or states"
+            f"more than the {size_text(limit)} available; use fewer bins or states"
         )
     return need
