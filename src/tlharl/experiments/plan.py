@@ -33,11 +33,17 @@ UNIT_BYTES = 8
 MERGE_COPIES = 3
 
 
+def merge_bytes(rows: int) -> int:
+    """Memory that ``rows`` result rows take at the merge's peak, and when a report reads them
+    (:data:`MERGE_COPIES` copies of :data:`ROW_BYTES` each; an upper bound)."""
+    return MERGE_COPIES * rows * ROW_BYTES
+
+
 def plan_bytes(spec: ExperimentSpec) -> tuple[int, int, int]:
     """(units, memory bytes, disk bytes) of running ``spec`` from scratch (upper bounds)."""
     units = len(spec.algorithms) * spec.sessions
     rows = units * spec.episodes
-    return units, units * UNIT_BYTES + MERGE_COPIES * rows * ROW_BYTES, 2 * rows * ROW_BYTES
+    return units, units * UNIT_BYTES + merge_bytes(rows), 2 * rows * ROW_BYTES
 
 
 def _free_disk(directory: Path) -> int | None:

@@ -172,15 +172,15 @@ def _check_memory(directory: str | Path, rows: int) -> None:
     """Refuse (MemoryLimitError, one line) results whose rows cannot be held here (the run's
     plan, :mod:`tlharl.experiments.plan`: its table, its DataFrame and the report's copies)."""
     from tlharl.errors import MemoryLimitError
-    from tlharl.experiments.plan import MERGE_COPIES, ROW_BYTES
-    from tlharl.learn.memory import available_bytes
+    from tlharl.experiments.plan import merge_bytes
+    from tlharl.learn.memory import available_bytes, size_text
 
-    need = MERGE_COPIES * rows * ROW_BYTES
+    need = merge_bytes(rows)
     limit = available_bytes()
     if limit is not None and need > limit:
         raise MemoryLimitError(
-            f"{directory}: its spec makes {rows} result rows, about {need / 2**30:.1f} GiB "
-            f"to read, more than the {limit / 2**30:.1f} GiB available (TLHARL_MEMORY_LIMIT)"
+            f"{directory}: its spec makes {rows} result rows, about {size_text(need)} "
+            f"to read, more than the {size_text(limit)} available (TLHARL_MEMORY_LIMIT)"
         )
 
 
