@@ -159,26 +159,22 @@ def _legend_layout(fig: Figure, labels: Sequence[str]) -> tuple[list[str], int, 
     return wrapped, ncols, lines
 
 
-def _legend_below(fig: Figure, ax: Axes) -> None:
+def _legend_below(fig: Figure, ax: Axes, *, grow: bool = False) -> None:
     """The legend below the axes (outside them: it covers no curve), in as many columns
-    (at most 3) as the longest label lets fit the figure's width, long labels wrapped."""
+    (at most 3) as the longest label lets fit the figure's width, long labels wrapped.
+
+    ``grow``: make ``fig`` taller by :data:`LEGEND_LINE_INCH` per legend line beyond
+    :data:`LEGEND_FREE_LINES` first, so that a long legend does not squeeze the axes and
+    push the y label off the figure."""
     handles, labels = ax.get_legend_handles_labels()
     if handles:
-        labels, ncols, _ = _legend_layout(fig, labels)
+        labels, ncols, lines = _legend_layout(fig, labels)
+        if grow:
+            extra = LEGEND_LINE_INCH * max(0, lines - LEGEND_FREE_LINES)
+            fig.set_figheight(fig.get_figheight() + extra)
         fig.legend(
             handles, labels, loc="outside lower center", fontsize=8, ncols=ncols, frameon=False
         )
-
-
-def _grow_for_legend(fig: Figure, ax: Axes) -> None:
-    """Make ``fig`` taller by :data:`LEGEND_LINE_INCH` per legend line beyond
-    :data:`LEGEND_FREE_LINES` (before :func:`_legend_below`), so that a long legend does not
-    squeeze the axes and push the y label off the figure."""
-    _, labels = ax.get_legend_handles_labels()
-    if labels:
-        lines = _legend_layout(fig, labels)[2]
-        extra = LEGEND_LINE_INCH * max(0, lines - LEGEND_FREE_LINES)
-        fig.set_figheight(fig.get_figheight() + extra)
 
 
 def _line_style(i: int, dashed: bool) -> tuple[str, str]:
@@ -321,8 +317,7 @@ def learning_curve_figure(
     sessions = ", ".join(sorted({str(n) for n in n_sessions}))
     head = title or f"Learning curves: mean of {sessions} sessions"
     ax.set_title(_wrap(head) + ("\n" + "; ".join(notes) if notes else ""), fontsize=10)
-    _grow_for_legend(fig, ax)
-    _legend_below(fig, ax)
+    _legend_below(fig, ax, grow=True)
     return fig
 
 
