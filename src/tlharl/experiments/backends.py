@@ -170,9 +170,9 @@ class PoolMap:
         self._futures: dict = {}
         with _safe_path() as safe_path:  # every process started here: no working folder first
             resource_tracker.ensure_running()
-            self._start(fn, items, workers, ctx, safe_path)
+            self._start(items, workers, ctx, safe_path)
 
-    def _start(self, fn, items: Sequence, workers: int, ctx, safe_path: str | None) -> None:
+    def _start(self, items: Sequence, workers: int, ctx, safe_path: str | None) -> None:
         """Start the pool and submit the first window of items (:meth:`__init__`).
 
         All the pool's workers start here, inside the block below: the first window holds
