@@ -156,18 +156,17 @@ def _builtin(env: gym.Env) -> Callable[[np.ndarray], dict[str, np.ndarray]] | No
     return None
 
 
-#: What a tile of Gymnasium's FrozenLake map is, in a word (as tlharl's own FrozenLake).
-_FROZENLAKE_KINDS = {b"S": "start", b"F": "frozen", b"H": "hole", b"G": "goal"}
-
-
 def state_kinds(env: gym.Env) -> tuple[str, ...]:
     """What each state of a Gymnasium env is, in a word, where the env says it: the tiles
-    of FrozenLake's map ("hole", "goal", …); ``()`` for any other env."""
+    of FrozenLake's map ("hole", "goal", …, the words of tlharl's own FrozenLake,
+    :data:`tlharl.envs.frozenlake.TILE_KINDS`); ``()`` for any other env."""
     inner = env.unwrapped
     if type(inner).__name__ != "FrozenLakeEnv":
         return ()
+    from tlharl.envs.frozenlake import TILE_KINDS  # only for a lake (it compiles kernels)
+
     tiles = np.asarray(inner.desc).ravel()
-    return tuple(_FROZENLAKE_KINDS.get(bytes(t), "") for t in tiles)
+    return tuple(TILE_KINDS.get(bytes(t).decode("ascii", "replace"), "") for t in tiles)
 
 
 #: The action names of Gymnasium's toy-text envs, in their action order (their docs).
