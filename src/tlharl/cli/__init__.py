@@ -137,12 +137,17 @@ class _Interrupts:
 _PYTHON_UNRAISABLEHOOK = sys.unraisablehook
 
 
-def _fault(error: BaseException) -> int:
-    """Print the one line of ``error`` (the traceback first with TLHARL_DEBUG=1); 2."""
+def _debug_traceback(error: BaseException) -> None:
+    """With ``TLHARL_DEBUG=1``, the traceback of ``error`` on standard error."""
     if debug():
         import traceback
 
         traceback.print_exception(error)
+
+
+def _fault(error: BaseException) -> int:
+    """Print the one line of ``error`` (the traceback first with TLHARL_DEBUG=1); 2."""
+    _debug_traceback(error)
     if isinstance(error, TlharlError):
         _print_error(error)
     elif is_out_of_memory(error):  # whatever library said so
@@ -179,10 +184,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         except Exception as error:
             if interrupts.seen:  # what the Ctrl-C cut short (an import: "initialization failed")
                 code = 130
-                if debug():
-                    import traceback
-
-                    traceback.print_exception(error)
+                _debug_traceback(error)
             else:
                 code = _fault(error)
             if program and is_out_of_memory(error):  # no shutdown that needs memory it lacks
