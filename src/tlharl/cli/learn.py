@@ -171,7 +171,9 @@ def run(args: argparse.Namespace) -> int:
     kernel = kernel_of(env)
     if kernel is not None:
         config = limited
-    n_states = kernel.n_states if kernel is not None else discrete_sizes(env)[0]
+    n_states, n_actions = (
+        (kernel.n_states, kernel.n_actions) if kernel is not None else discrete_sizes(env)
+    )
     suggested = _load_suggestions(args.suggestions, int(n_states), config.algo == "prql")
     if config.uses_heuristic and suggested is None:
         sys.stderr.write(
@@ -179,7 +181,7 @@ def run(args: argparse.Namespace) -> int:
             "ε-greedy (no state has a suggestion)\n"
         )
     if args.sessions is not None:
-        _check_sessions_fit(args, config, kernel, env)
+        _check_sessions_fit(args, config, n_states, n_actions)
     seeds = (
         [args.seed]
         if args.sessions is None
@@ -220,17 +222,15 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_sessions_fit(args: argparse.Namespace, config: LearnerConfig, kernel, env) -> None:
+def _check_sessions_fit(
+    args: argparse.Namespace, config: LearnerConfig, n_states: int, n_actions: int
+) -> None:
     """Refuse (MemoryLimitError, one line) before anything runs ``--sessions`` whose metrics
     (kept for every session and episode, then saved) would not fit in memory
     (:func:`tlharl.learn.memory.session_bytes`; ``$TLHARL_MEMORY_LIMIT``, else available)."""
-    from tlharl.envs.resolve import discrete_sizes
     from tlharl.errors import MemoryLimitError
     from tlharl.learn.memory import available_bytes, session_bytes, size_text
 
-    n_states, n_actions = (
-        (kernel.n_states, kernel.n_actions) if kernel is not None else discrete_sizes(env)
-    )
     need = session_bytes(
         n_states, n_actions, config.uses_traces, True, args.episodes, args.sessions
     )
