@@ -200,16 +200,12 @@ def build_summary(
     }
 
 
-def _cell(text: str) -> str:
-    return md_cell(text)
-
-
 def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
     out = [
-        "| " + " | ".join(_cell(h) for h in header) + " |",
+        "| " + " | ".join(md_cell(h) for h in header) + " |",
         "|" + "|".join(" --- " for _ in header) + "|",
     ]
-    out += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rows]
+    out += ["| " + " | ".join(md_cell(c) for c in row) + " |" for row in rows]
     return out
 
 
